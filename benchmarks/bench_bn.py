@@ -93,7 +93,7 @@ def grind(nr=500, nz=300, nrep=5, kernel="numba", order=2, what="rhs"):
             def st():
                 fast._stage(Wp, sol.dr, sol.dz, sol.rc, sol.rf, True, order, *g, 2, 1e-14, U0, U0, Uo, sol._volr,
                             True, c.alpha_void, c.spall_strength, sol.t, tf, c.p_void, c.gas_e_max, c.alpha_min,
-                            c.rho_floor, sol._kinds, Wo)
+                            c.rho_floor, sol._kinds, Wo, 0, 0.0)   # nb = 0: every row computed
             wall, cpu = _best(st, nrep)
     n = nr * nz * 9
     return wall / n * 1e9, wall, cpu / n * 1e9

@@ -107,7 +107,7 @@ def _crater_pair(order, sigma=2e9):
     for fused in (True, False):
         cfg = BNConfig(nr=s.nr, nz=s.nz, r_lo=0.0, r_hi=s.r_max, z_lo=z_lo, z_hi=z_lo + s.z_extent, eos_s=es,
                        eos_g=eg, cfl=s.cfl, rk=3, order=order, spall_strength=sigma, p_void=s.gas_pressure,
-                       gas_e_max=filler_e_max(m), alpha_min=s.alpha_eps)
+                       gas_e_max=filler_e_max(m), alpha_min=s.alpha_eps, z_block_tol=None)
         sol = BNSolver(cfg, W0)
         sol._fused = fused   # False: the step composed of the numba twins (rhs, cons_to_prim, relax, max_speed)
         out.append(sol)

@@ -27,8 +27,15 @@ Loss of continuity (``failure``):
 * ``"stress"``: an intact solid cell carries tension down to −σ (σ = ``spall_strength``),
   below it fails (:func:`continuum.bn.reference.relax`; grid-dependent for that reason).
 
-A failed cell relaxes its pressure (the void opens) and never again carries tension while it
-is still nearly intact.
+A failed cell relaxes its pressure (the void opens) and never again carries tension.
+
+Who carries tension: every LiF-dominated cell (gas fraction < ``alpha_void`` = 0.5, the same
+split as the void diagnostic) that has not failed. The gas in such a cell is the numerically
+diffused free-surface contact or the trace filler, not a crack. (With the earlier split at a gas
+fraction of 1e-3 the diffused surface cells could not hold tension and opened voids under the
+surface with no failure at all — measured on square 10 nm cells with failure switched off:
+a "crater" 0.15 µm deep at ξ = 10.5 and 0.29 µm at 14 kJ/cm3; with 0.5, none. The near-surface
+damage changed by 1–3 %.)
 Diagnostics. The first spall from the failure clock ``tfail`` (time a cell first failed);
 crater and cavity from the *structure* at ``t_end`` (paper Fig. 6A shows the structure at
 0.5 ns): a cell below the initial surface is *void* where α_LiF < ``void_alpha``. (Counting
@@ -71,6 +78,8 @@ class CraterSetup:
     gas_pressure: float = 1.01325e5    # Pa (1 atm air: Z_air ≈ 4e2 ≪ Z_LiF ≈ 1.5e7 Pa s/m, a free surface)
     gas_temperature: float = 293.0     # K
     alpha_eps: float = 1e-6            # initial volume fraction of the absent phase
+    alpha_void: float = 0.5            # gas fraction below which an unfailed LiF cell carries tension
+                                       # (= 1 − void_alpha: a cell is either void or material; see notes)
     spall_strength: float | None = None  # Pa, "stress" law; None: from lif.toml
     failure: str | None = None         # "tuler-butcher" (cumulative damage) or "stress"; None: "stress" if
                                        # spall_strength is given, else "tuler-butcher"
@@ -113,7 +122,7 @@ class CumulativeDamage:
     """Tuler–Butcher cumulative damage, applied after every solver step (the solver runs with
     σ = ∞, so its kernels only hold the tension of intact cells).
 
-    D += Δt · max(0, −p_s − σ0)^λ in intact solid cells (α_g < ``alpha_void``), with p_s at
+    D += Δt · max(0, −p_s − σ0)^λ in unfailed LiF cells (α_g < ``alpha_void``), with p_s at
     the end of the step; a cell with D ≥ K fails (``tfail`` = time) and, as long as it is still
     nearly intact, is relaxed with the kernels' own relaxation at σ = −∞ (no tension held), so
     the void opens exactly as in the stress law. The energy change of that relaxation (filler
@@ -211,7 +220,7 @@ def run_crater(s: CraterSetup, progress=None) -> dict:
                    eos_s=eos_s, eos_g=eos_g, axisym=True,
                    bc={"r_lo": "axis", "r_hi": "outflow", "z_lo": "outflow", "z_hi": "outflow"},
                    cfl=s.cfl, rk=s.rk, order=s.order, spall_strength=sigma, kernel=s.kernel, p_void=s.gas_pressure,
-                   gas_e_max=filler_e_max(material), alpha_min=s.alpha_eps)
+                   gas_e_max=filler_e_max(material), alpha_min=s.alpha_eps, alpha_void=s.alpha_void)
     sol = BNSolver(cfg, W0)
     law = CumulativeDamage(sol, *dmg) if tb else None
     jprobe = int(np.argmin(np.abs(sol.zc + s.probe_depth)))

@@ -558,11 +558,20 @@ def _prim_pad(U, gs, ps, gg, pg, amin, rho_floor, dr, dz, avoid, kinds, Wo):
 
 @njit(cache=True, error_model="numpy")
 def _stage(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg, kind, dt, U0, U1, Uo, volr,
-           dorelax, avoid, sigma, t, tfail, pvoid, emax, amin, rho_floor, kinds, Wo):
+           dorelax, avoid, sigma, t, tfail, pvoid, emax, amin, rho_floor, kinds, Wo, nb, tol):
     """One RK stage: Uo = combination(U0, U1 + dt·L(Wp)) (kind 0: U1 + dt·L; 1: ½U0 + ½(·);
     2: ¾U0 + ¼(·); 3: U0/3 + ⅔(·)), then positivity, relaxation and the primitives of Uo into Wo.
+
+    ``nb``: the lowest nb rows of U0, U1 (and tfail) are identical to row 0 (a z-invariant block
+    above a zero-gradient z_lo boundary; 0 or 1: none). Such a row has the same neighbours and
+    the same metric as row 0, so its update *is* row 0's: rows 1 … nb − order − 1 are copied
+    from row 0 instead of computed, and the z face below the first computed row is row 0's upper
+    face. The computed rows up to nb − 1 are compared with row 0 after the update: those within
+    ``tol`` (relative to row 0's scale of each variable) stay in the block (they take row 0's
+    values), the block ends below the first one that differs.
     Returns (fixes of the stage fix, new failures, energy removed, fixes of the new primitives,
-    CFL rate, min intact-solid pressure, finiteness probe: 0 if every value of Uo is finite)."""
+    CFL rate, min intact-solid pressure, finiteness probe: 0 if every value of Uo is finite,
+    the new nb)."""
     nz = Wp.shape[1] - 2 * NG
     nr = Wp.shape[2] - 2 * NG
     havec = Wp.shape[0] >= NW
@@ -578,22 +587,78 @@ def _stage(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg, kind, dt, U0, U1, 
     rate = 0.0
     pmin = np.inf
     fin = 0.0
+    # first computed row above the block (its lower face is a block face: rows j0 - order ...
+    # j0 + order - 1 are block rows); with no usable block every row is computed
+    j0 = nb - order if nb - order >= 2 else 1
     _zfaces(Wp, 0, order, havec, gs, ps, gg, pg, Fzl)
-    for j in range(nz):
+    j = 0
+    while j < nz:
         _row_rhs(Wp, j, dr, dz, rc, rf, axisym, order, havec, gs, ps, gg, pg, Fr, Fzl, Fzh, D)
         n1, nf, n2 = _update_row(j, kind, dt, U0, U1, D, volr, dorelax, gs, ps, gg, pg, avoid, sigma, t, tfail,
                                  pvoid, emax, amin, rho_floor, dr, dz, Uo, Wo, R)
-        nfix1 += n1
-        nfail += nf
-        nfix2 += n2
+        m = j0 if j == 0 else 1          # row 0 stands for itself and the copied rows 1 … j0 − 1
+        nfix1 += m * n1
+        nfail += m * nf
+        nfix2 += m * n2
         for i in range(nr):
-            erem += R[0, i]
+            erem += m * R[0, i]
             rate = max(rate, R[1, i])
             pmin = min(pmin, R[2, i])
             fin += R[3, i]
+        if j == 0 and j0 > 1:
+            _copy_row0(Uo, Wo, tfail, 1, j0)
+            j = j0                       # Fzl now holds row 0's upper face = the face below row j0
+        else:
+            j += 1
         Fzl, Fzh = Fzh, Fzl
+    nb_new = 0
+    if j0 > 1:
+        nb_new = j0
+        while nb_new < nb and _row_close(Uo, tfail, nb_new, tol):
+            nb_new += 1
+        _copy_row0(Uo, Wo, tfail, j0, nb_new)   # the block is exactly uniform again
     _fill_ghosts(Wo, kinds)
-    return nfix1, nfail, erem, nfix2, rate, pmin, fin
+    return nfix1, nfail, erem, nfix2, rate, pmin, fin, nb_new
+
+
+@njit(cache=True, error_model="numpy")
+def _copy_row0(Uo, Wo, tfail, ja, jb):
+    """Rows ja … jb − 1 of Uo, tfail and the padded Wo := row 0."""
+    for q in range(Uo.shape[0]):
+        for j in range(ja, jb):
+            Uo[q, j, :] = Uo[q, 0, :]
+    for q in range(Wo.shape[0]):
+        for j in range(ja, jb):
+            Wo[q, j + NG, :] = Wo[q, NG, :]
+    for j in range(ja, jb):
+        tfail[j, :] = tfail[0, :]
+
+
+@njit(cache=True, error_model="numpy")
+def _row_close(U, tfail, j, tol):
+    """Row j of U equals row 0 within tol of row 0's mixture scales — volume fraction: 1;
+    masses: max (α ρ)_s + (α ρ)_g; energies: max (α E)_s + (α E)_g; momenta: max sqrt(2 ρ E),
+    the momentum of a flow carrying all the energy — and has the same failure times. (Mixture,
+    not per-phase scales: the trace phase's round-off is relative to what it is a trace of.)"""
+    nr = U.shape[2]
+    for i in range(nr):
+        if tfail[j, i] != tfail[0, i]:
+            return False
+    sm = 0.0
+    se = 0.0
+    sp = 0.0
+    for i in range(nr):
+        m = abs(U[1, 0, i]) + abs(U[5, 0, i])
+        e = abs(U[4, 0, i]) + abs(U[8, 0, i])
+        sm = max(sm, m)
+        se = max(se, e)
+        sp = max(sp, math.sqrt(2.0 * m * e))
+    for q in range(U.shape[0]):
+        s = 1.0 if q == 0 else (sm if (q == 1 or q == 5) else (se if (q == 4 or q == 8) else sp))
+        for i in range(nr):
+            if not abs(U[q, j, i] - U[q, 0, i]) <= tol * s:
+                return False
+    return True
 
 
 # ---------------------------------------------------------------- pointwise stage update (vectorizable)
@@ -653,8 +718,9 @@ def _relax_vals(u0, u1, u2, u3, u4, u5, u6, u7, u8, gs, ps, gg, pg, avoid, sigma
     eg = egmax if eg > egmax else eg
     p_s = (gs - 1.0) * es / a - gs * ps
     intact = (1.0 - a) < avoid
-    newfail = intact & (p_s < -sigma) & (not np.isfinite(tf))
-    hold = intact & (p_s < pvoid) & (p_s >= -sigma)
+    unfailed = not np.isfinite(tf)
+    newfail = intact & (p_s < -sigma) & unfailed
+    hold = intact & unfailed & (p_s < pvoid) & (p_s >= -sigma)   # a failed cell never holds tension again
     # held (intact solid under tension): the gas at the void-seed pressure
     eg_hold = (1.0 - a) * (pvoid + gg * pg) / (gg - 1.0)
     filler = emax < np.inf

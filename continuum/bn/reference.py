@@ -210,7 +210,7 @@ def relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax=np.inf, amin=0.
 
     Velocity: u = Σ m_k u_k / Σ m_k; each phase gains ½ m_k |u − u_k|² of internal energy.
     Pressure (Saurel, Petitpas & Berry 2009 form with p_I = p): e_k = e_k0 − p (v_k − v_k0),
-    Σ α_k = 1 → a quadratic in p. Skipped in *intact solid under tension*: α_g < avoid and
+    Σ α_k = 1 → a quadratic in p. Skipped in *intact solid under tension*: α_g < avoid, never failed, and
     −σ ≤ p_s < p_void (the solid carries the tension; the gas is held at p_void). A cell whose
     solid pressure drops below −σ fails (spall / cavitation): it relaxes, the void opens,
     ``tfail`` records the time.
@@ -248,9 +248,10 @@ def relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax=np.inf, amin=0.
     eg = np.minimum(eg, egmax)
     p_s = (gs - 1.0) * es / a - gs * ps
     intact = (1.0 - a) < avoid
-    newfail = intact & (p_s < -sigma) & ~np.isfinite(tfail)
+    unfailed = ~np.isfinite(tfail)
+    newfail = intact & (p_s < -sigma) & unfailed
+    hold = intact & unfailed & (p_s < pvoid) & (p_s >= -sigma)   # a failed cell never holds tension again
     tfail[newfail] = t
-    hold = intact & (p_s < pvoid) & (p_s >= -sigma)
     A1 = (gs - 1.0) / gs
     A2 = (gg - 1.0) / gg
     ag = 1.0 - a

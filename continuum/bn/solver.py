@@ -94,6 +94,11 @@ class BNConfig:
     rho_floor: float = 1e-6          # kg/m3 (a phase density never drops below this)
     gas_e_max: float = np.inf        # J/kg, cap of the gas specific internal energy (void filler; see relax)
     kernel: str = "numba"
+    z_block_tol: float | None = 1e-9   # fused kernel: rows that stay within this relative distance of
+                                       # the lowest row above a zero-gradient z_lo are one z-invariant
+                                       # block, updated once (None: every row computed; see fast._stage).
+                                       # 1e-9: above the round-off noise between rows that are z-invariant
+                                       # by symmetry, measured 1e-11 - 1e-10 on the Fig. 6 column
 
     def __post_init__(self):
         for s in SIDES:
@@ -201,6 +206,7 @@ class BNSolver:
         self._pend_fix = 0
         self._pend_pmin = np.inf
         self._finite = True
+        self._nb = 0          # rows of the z-invariant block (fused path), set by _refresh
 
     @property
     def U(self):
@@ -288,6 +294,16 @@ class BNSolver:
                                              c.alpha_void, self._kinds, self._Wbuf[0])
         self._wcur = 0
         self._pend_fix, self._rate, self._pend_pmin = int(nfix), float(rate), float(pmin)
+        self._nb = self._block_rows()
+
+    def _block_rows(self):
+        """Number of lowest rows bitwise equal to row 0 (state and failure times) when the
+        z-invariant block applies (zero-gradient z_lo, z_block_tol set), else 0."""
+        if self.cfg.z_block_tol is None or self.cfg.bc["z_lo"] != "outflow":
+            return 0
+        U = self._U
+        same = np.all(U == U[:, :1, :], axis=(0, 2)) & np.all(self.tfail == self.tfail[:1], axis=1)
+        return int(self.cfg.nz if same.all() else np.argmin(same))
 
     def _step_fused(self, dt_max):
         from continuum.bn import fast
@@ -312,10 +328,11 @@ class BNSolver:
                 3: ((0, U0, Ua, t1), (2, Ua, Ub, self.t + 0.5 * dt), (3, Ub, Ua, t1))}[c.rk]
         w = self._wcur
         for kind, U1, Uo, ts in plan:
-            nf1, nfail, erem, nf2, rate, pmin, fin = fast._stage(
+            nf1, nfail, erem, nf2, rate, pmin, fin, self._nb = fast._stage(
                 self._Wbuf[w], self.dr, self.dz, self.rc, self.rf, c.axisym, c.order, *self._g, kind, dt,
                 U0, U1, Uo, self._volr, c.relax_velocity, c.alpha_void, c.spall_strength, ts, self.tfail,
-                c.p_void, c.gas_e_max, c.alpha_min, c.rho_floor, self._kinds, self._Wbuf[1 - w])
+                c.p_void, c.gas_e_max, c.alpha_min, c.rho_floor, self._kinds, self._Wbuf[1 - w],
+                self._nb, c.z_block_tol or 0.0)
             w = 1 - w
             self.n_rhs += 1
             self.n_fixes += nf1
