@@ -232,3 +232,28 @@ def test_validation_cavity_threshold(scene_sweep):
     rows, (xc, xv), _ = scene_sweep
     assert xv is not None and abs(xv - 28.0) <= 3.5   # paper: continuous cavity at 28 kJ/cm3
     assert xv > xc
+
+
+def test_damage_accrual_numba_equals_numpy_reference():
+    # the per-step damage law (continuum.bn.crater._accrue) against its numpy reference on a
+    # state under tension with cells about to fail, some failed before, some near-void
+    from continuum.bn.crater import _accrue, _accrue_reference
+
+    rng = np.random.default_rng(5)
+    nz, nr = 30, 40
+    W = np.zeros((9, nz, nr))
+    W[0] = rng.choice([1 - 1e-6, 0.7, 0.4], size=(nz, nr))
+    W[4] = rng.uniform(-4e9, 2e5, size=(nz, nr))
+    tf0 = np.where(rng.random((nz, nr)) < 0.2, 1e-10, np.inf)
+    D0 = rng.uniform(0.0, 0.35, size=(nz, nr))
+    out = []
+    for f in (_accrue, _accrue_reference):
+        tf, D, force = tf0.copy(), D0.copy(), np.empty((nz, nr), dtype=bool)
+        n = f(W, tf, D, 2e-12, 3e-10, 1e9, 1.0, 0.3486, 0.5, 101325.0, force)
+        out.append((n, tf, D, force))
+    (na, ta, Da, fa), (nb, tb, Db, fb) = out
+    assert na == nb and na[0] > 0 and na[1] > 0
+    assert np.array_equal(ta, tb) and np.array_equal(Da, Db) and np.array_equal(fa, fb)
+    # only unfailed LiF cells (alpha_s > 0.5) under more than sigma0 of tension accrue damage
+    grew = Da > D0
+    assert np.all(grew == ((W[0] > 0.5) & ~np.isfinite(tf0) & (W[4] < -1e9)))

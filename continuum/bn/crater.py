@@ -58,6 +58,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from continuum.bn.eos import StiffenedGas, gas_eos, lif_eos
 from continuum.bn.solver import BNConfig, BNSolver, mixture
@@ -123,9 +124,9 @@ class CumulativeDamage:
     σ = ∞, so its kernels only hold the tension of intact cells).
 
     D += Δt · max(0, −p_s − σ0)^λ in unfailed LiF cells (α_g < ``alpha_void``), with p_s at
-    the end of the step; a cell with D ≥ K fails (``tfail`` = time) and, as long as it is still
-    nearly intact, is relaxed with the kernels' own relaxation at σ = −∞ (no tension held), so
-    the void opens exactly as in the stress law. The energy change of that relaxation (filler
+    the end of the step; a cell with D ≥ K fails (``tfail`` = time) and is relaxed at once with
+    the kernels' own relaxation at σ = −∞ (the kernels held its tension during the step; they
+    never hold a failed cell again), so the void opens exactly as in the stress law. The energy change of that relaxation (filler
     thermostat) is added to the solver's ``e_filler_removed``.
     """
 
@@ -139,19 +140,12 @@ class CumulativeDamage:
     def after_step(self, sol: BNSolver, dt: float):
         c = sol.cfg
         W = sol.prim_view()   # no full-grid copy per step
-        intact = W[0] > 1.0 - c.alpha_void
-        failed = np.isfinite(sol.tfail)
-        load = np.maximum(-W[4] - self.sigma0, 0.0)
-        live = intact & ~failed & (load > 0.0)
-        if live.any():
-            self.D[live] += dt * load[live] ** self.lam
-            new = live & (self.D >= self.K)
-            if new.any():
-                sol.tfail[new] = sol.t
-                self.n_fail += int(new.sum())
-                failed = failed | new
-        force = failed & intact & (W[4] < c.p_void)
-        if force.any():
+        acc = _accrue if sol.cfg.kernel == "numba" else _accrue_reference
+        force = np.empty(W.shape[1:], dtype=np.bool_)
+        n_new, n_force = acc(W, sol.tfail, self.D, dt, sol.t, self.sigma0, self.lam, self.K,
+                             1.0 - c.alpha_void, c.p_void, force)
+        self.n_fail += int(n_new)
+        if n_force:
             jj, ii = np.nonzero(force)
             Us = np.ascontiguousarray(sol.U[:, jj, ii][:, None, :])
             vol = sol._vol[0, ii]
@@ -161,6 +155,48 @@ class CumulativeDamage:
             sol.U[:, jj, ii] = Us[:, 0, :]
             sol.e_filler_removed += e0 - float(np.sum((Us[4, 0] + Us[8, 0]) * vol))
             sol.invalidate()
+
+
+def _accrue_reference(W, tfail, D, dt, t, sigma0, lam, K, a_intact, p_void, force):
+    """One step of the damage law (numpy): D += dt·max(0, −p_s − σ0)^λ in unfailed LiF cells
+    (α_s > a_intact), failure where D ≥ K (tfail = t); ``force`` := the cells failed now whose
+    pressure is below p_void (to be relaxed: the kernels held them during the step; they never
+    hold a failed cell afterwards). Returns (new failures, cells to force)."""
+    intact = W[0] > a_intact
+    failed = np.isfinite(tfail)
+    load = np.maximum(-W[4] - sigma0, 0.0)
+    live = intact & ~failed & (load > 0.0)
+    force[...] = False
+    if live.any():
+        D[live] += dt * load[live] ** lam
+        new = live & (D >= K)
+        tfail[new] = t
+        force[...] = new & (W[4] < p_void)
+        return int(new.sum()), int(force.sum())
+    return 0, 0
+
+
+@njit(cache=True, error_model="numpy")
+def _accrue(W, tfail, D, dt, t, sigma0, lam, K, a_intact, p_void, force):
+    """numba twin of :func:`_accrue_reference` (one pass, no temporaries)."""
+    n_new = 0
+    n_force = 0
+    for j in range(D.shape[0]):
+        for i in range(D.shape[1]):
+            p = W[4, j, i]
+            intact = W[0, j, i] > a_intact
+            failed = np.isfinite(tfail[j, i])
+            load = max(-p - sigma0, 0.0)
+            f = False
+            if intact and not failed and load > 0.0:
+                D[j, i] += dt * load ** lam
+                if D[j, i] >= K:
+                    tfail[j, i] = t
+                    n_new += 1
+                    f = p < p_void
+            force[j, i] = f
+            n_force += f
+    return n_new, n_force
 
 
 def filler_e_max(material) -> float:
