@@ -41,6 +41,77 @@ Which parameters are free, and why
   all of them Tm follows C11 (≈ 9 K per GPa near C11 = 110–120 GPa) while every change that
   stiffens C11 also densifies the melt. Size check: the selected point in a 1536-ion box (4×4×12
   cells) gives Tm = 941 ± 4 K, drop 20.5 % (720 ions: 948 K): the small box is not the cause.
+* Second lever session (issue #4; same protocol; a0 300 K by 512-ion NPT; B0, C11/C12 and a0 0 K
+  from the lattice sums, which agree with LAMMPS md_static to < 0.1 %; each row is one fit whose
+  only changes from the selected point are the ones named; "line" = drop − [20.5 % − 0.045 %/K
+  (Tm − 950 K)], the offset from the trade-off line):
+
+  ====  ========================================  ====  ==========  ========  ====  ======  ======  ====
+  var   change from the selected point              B0     C11/C12    Tm (K)  drop   a0 0K  a0 300  line
+  ====  ========================================  ====  ==========  ========  ====  ======  ======  ====
+  V1    d 1.75, Li–F a6 ≥ 0, a4_like free         73.0  116.4/51.4  917 ± 14  18.8  3.9977  4.0483  −3.2
+        (→ −14.2) + frozen-config stress terms
+        (P = 0, σ 0.2 GPa): melt 1.80 and
+        crystal 2.342 g/cm³ at 1121 K, configs
+        of the selected potential
+  V2    tension V/V0 = 1…1.5 = Born–Mayer         71.4  132.5/40.9   993 ± 4  19.4  3.9971  4.0481  +0.8
+        (below), a4_like −5
+  V3    d 1.75, a4_like −10                       68.5  105.7/49.9   867 ± 5  21.5  4.0014  4.0549  −2.7
+  V4    Li–F a6 ≤ 0 (hard r^-8 Li–F core),        67.4  100.7/50.7     < 690     –  4.0014  4.0767     –
+        a4_like 0
+  V5    as V2, a4_like −10                        70.6  144.3/33.8  1074 ± 4  15.1  3.9970  4.0442  +0.2
+  V6    rc 10 Å, a4_like 0                        68.3  127.0/38.9   964 ± 7  19.3  4.0017  4.0567  −0.5
+  V7    as V5 + melt P = 0 at 1.80 g/cm³, 1121 K  70.4  156.7/27.3  1096 ± 5  12.4  3.9982  4.0430  −1.5
+        (σ 0.2 GPa) on V5's own melt snapshots
+        (there V5: −0.63 GPa, V7: −0.29 GPa)
+  ====  ========================================  ====  ==========  ========  ====  ======  ======  ====
+
+  (V4: the crystal half melted during the preparation at every start from 950 down to 725 K.
+  V6: C11 from the longer cutoff instead of like-pair attraction, still on the line.
+  Melt / solid density at Tm (g/cm³): V1 1.892/2.331, V2 1.852/2.298, V3 1.823/2.323,
+  V5 1.948/2.295, V6 1.838/2.278, V7 2.020/2.306.)
+  What they show:
+
+  - Tension branch. The Vinet extrapolation is a metal-like universal binding curve (its binding
+    energy 9 B0 V0/ξ², ξ = 3/2 (B0' − 1), is only 2.3 eV/f.u.). The ionic alternative with no new
+    parameter is Born–Mayer with the full Coulomb field, E = −M k_e/r + 6 λ e^{−r/ρ} (M = 1.7476,
+    nearest-neighbour repulsion), with λ, ρ fixed by a0 = 4.00 Å and B0 = 70 GPa (ρ = 0.286 Å,
+    B0' = 3.87): it predicts the lattice energy 10.78 eV/f.u. against Born–Haber 10.74 eV, so its
+    tension branch is the physically credible one, and it is stiffer (−10.1 GPa at V/V0 = 1.25,
+    −12.6 GPa at 1.45, Vinet −9.3 / −10.8). The screened Eq. 5 form cannot follow it: with rc = 8 Å
+    its static tension saturates at ≈ −9 to −10 GPa near V/V0 = 1.5 (d = 1.5–1.75; larger d is
+    worse, d = 2.5 reaches −1 GPa), and weighting the branch like the compression side moves a0 by
+    −0.2 to −0.4 % and B0 to 74–77 GPa (rc = 12 Å with d = 2 Å reaches −11.2 GPa, at 3.4× the MD
+    cost per step). What the Born–Mayer branch does buy is a smaller thermal expansion: a0(300 K)
+    4.044–4.048 Å (selected: 4.054), V5 inside 0.5 % of 4.026 Å. Tm and drop stay on the line
+    (+0.2 … +0.8 %: its upper edge, where the a4_like scan itself sits, +0.1 … +0.9 %).
+  - Melt density. The selected potential's melt at 1.80 g/cm³ (lif.toml; Janz 1988 correlation,
+    ρ ≈ 2.358 − 4.90·10⁻⁴ T/K g/cm³, 1.81 at 1121 K) and 1121 K has P = +0.53 GPa, its crystal
+    at 1121 K at 2.342 g/cm³ (melt density × 1.294, the 29.4 % volume change on melting) +1.89
+    GPa, its crystal at 4.026 Å and 300 K +1.21 GPa (virial of 8 frozen 512-ion NVT snapshots;
+    classical kinetic part). As a fit term this fails, because the melt restructures: frozen
+    configurations predict that a4_like = −15 makes the melt lighter (P = +1.39 GPa), while MD
+    gives it denser (1.975 g/cm³ at 1111 K; solid 2.280): like-ion contacts the frozen structures
+    do not contain. V1 (frozen terms) lands below the line. Self-consistent snapshots do not rescue
+    it: V5's own melt at 1.80 g/cm³ and 1121 K has P = −0.63 GPa (it wants to be denser, as MD
+    says); refitting with that term (V7) softens the F–F wall (b8 187 → 125 eV Å^8) to keep the
+    crystal, C11 rises to 157 GPa, and in MD the melt densifies further (2.020 g/cm³ at 1096 K):
+    each iteration moves along the line. A melt-density target fights the same coupling as Tm.
+  - Enthalpy of melting. The MD ΔH_m (NPT at Tm, liquid − solid) is 0.267 eV/f.u. (V2), 0.281
+    (V5) and 0.246 (V6), against the NIST 27.09 kJ/mol = 0.281 eV: with the Born–Mayer branch the
+    latent heat is right, so the low Tm is an excess entropy of melting (ΔS_m = ΔH_m/Tm = 3.0–3.1
+    k_B against 2.91 k_B). At the Tm-passing point V5 both phases are off in density: melt 1.948
+    g/cm³ at 1074 K against the Janz 1.832 (+6 %), crystal 2.295 against ≥ 2.34 g/cm³ (the real
+    crystal at 1121 K).
+  - Li–F r^-6 vs r^-8: the fit's Li–F repulsion is r^-6 (a8 → 0). A hard r^-8 Li–F core (V4)
+    collapses the melting point and raises the 0 → 300 K expansion by 40 %; a pure r^-4 Li–F
+    repulsion (V1) is no better. A larger like-pair hard-core radius r_s (1.6 → 2.2–2.4 Å, static
+    scan only) lowers C11 to 87–103 GPa at a4_like = −5…−10, i.e. Tm, so it is no decoupling
+    lever either: raising C11 needs like-shell attraction, and that is what lets the melt densify.
+  - Outcome: no variant meets Tm and the drop together (V5: Tm, B0, a0 at 0 and 300 K pass, drop
+    15.1 % fails), so the selected point above is unchanged. The variants were run with scratch
+    drivers around this module's functions (fit_at_d with a replaced curve_grid or extra residuals;
+    properties.md_* for the MD), not through run().
 A hydrostatic cold curve alone cannot separate Li–F from like-pair terms (their shells scale
 together under isotropic strain), so one shear-sensitive target is needed: C11. With central pair
 forces C12 = C44 (Cauchy), so C12 and C44 are *predictions* (experiment violates Cauchy: 42 vs 63
