@@ -199,7 +199,7 @@ def targets() -> dict:
             "C11_GPa": "lif.toml [elastic] C11 (Briscoe & Squire 1957)",
             "E_lattice_eV": "Born-Haber lattice energy 1036 kJ/mol (CRC Handbook) - check only",
             "Tm_K": "lif.toml [thermal] Tm (NIST WebBook)",
-            "rho_liquid_g_cm3": "lif.toml [thermal] rho_liquid_Tm (DESIGN §4) - used only with --liquid-target",
+            "rho_liquid_g_cm3": "lif.toml [thermal] rho_liquid_Tm (DESIGN §4) - recorded for reference, not fitted (frozen-melt stress terms were tried and fail: see the docstring table)",
             "cold_curve": "Vinet (1987) EOS with B0, B0' above; tension branch = extrapolation",
         },
     }
