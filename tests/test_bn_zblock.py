@@ -53,7 +53,7 @@ def test_block_under_a_free_surface_agrees_with_the_full_grid():
     # perturbed by 1e-12: 7e-5, both at opening voids)
     s = CraterSetup(xi=28e9, nr=60, nz=80, r_max=1.2e-6, z_extent=8e-6, gas_layer=1e-6)
     a, b = _solver(s, 1e-9, 6e9), _solver(s, None, 6e9)
-    nb0 = a._block_rows() if a._Wbuf is None else a._nb
+    nb0 = a._block_rows()                               # before the first step
     a.run(0.1e-9)
     b.run(0.1e-9)
     assert a.nsteps == b.nsteps

@@ -29,8 +29,8 @@ Loss of continuity (``failure``):
 
 A failed cell relaxes its pressure (the void opens) and never again carries tension.
 
-Who carries tension: every LiF-dominated cell (gas fraction < ``alpha_void`` = 0.5, the same
-split as the void diagnostic) that has not failed. The gas in such a cell is the numerically
+Who carries tension: every LiF-dominated cell (gas fraction < 1 − ``void_alpha`` = 0.5, the
+solver's ``alpha_void``: the same split as the void diagnostic) that has not failed. The gas in such a cell is the numerically
 diffused free-surface contact or the trace filler, not a crack. (With the earlier split at a gas
 fraction of 1e-3 the diffused surface cells could not hold tension and opened voids under the
 surface with no failure at all — measured on square 10 nm cells with failure switched off:
@@ -79,8 +79,6 @@ class CraterSetup:
     gas_pressure: float = 1.01325e5    # Pa (1 atm air: Z_air ≈ 4e2 ≪ Z_LiF ≈ 1.5e7 Pa s/m, a free surface)
     gas_temperature: float = 293.0     # K
     alpha_eps: float = 1e-6            # initial volume fraction of the absent phase
-    alpha_void: float = 0.5            # gas fraction below which an unfailed LiF cell carries tension
-                                       # (= 1 − void_alpha: a cell is either void or material; see notes)
     spall_strength: float | None = None  # Pa, "stress" law; None: from lif.toml
     failure: str | None = None         # "tuler-butcher" (cumulative damage) or "stress"; None: "stress" if
                                        # spall_strength is given, else "tuler-butcher"
@@ -91,7 +89,8 @@ class CraterSetup:
     kernel: str = "numba"
     near_surface: float = 1e-6
     cavity_fraction: float = 0.9
-    void_alpha: float = 0.5            # a cell is void (open) where the LiF volume fraction is below this
+    void_alpha: float = 0.5            # a cell is void (open) where the LiF volume fraction is below this,
+                                       # else material that carries tension until it fails (see notes)
     snapshot_times: tuple = (0.04e-9, 0.08e-9, 0.5e-9)
     record_every: int = 1
     probe_depth: float = 0.15e-6       # r–t diagram plane (paper Fig. 6E: z = −0.15 µm)
@@ -135,13 +134,14 @@ class CumulativeDamage:
             raise ValueError(f"damage parameters sigma0 = {sigma0}, lambda = {lam}, K = {K}: need sigma0 >= 0, lambda, K > 0")
         self.sigma0, self.lam, self.K = float(sigma0), float(lam), float(K)
         self.D = np.zeros_like(sol.tfail)
+        self._force = np.empty(sol.tfail.shape, dtype=np.bool_)   # cells to relax, rewritten each step
         self.n_fail = 0
 
     def after_step(self, sol: BNSolver, dt: float):
         c = sol.cfg
         W = sol.prim_view()   # no full-grid copy per step
-        acc = _accrue if sol.cfg.kernel == "numba" else _accrue_reference
-        force = np.empty(W.shape[1:], dtype=np.bool_)
+        acc = _accrue if c.kernel == "numba" else _accrue_reference
+        force = self._force
         n_new, n_force = acc(W, sol.tfail, self.D, dt, sol.t, self.sigma0, self.lam, self.K,
                              1.0 - c.alpha_void, c.p_void, force)
         self.n_fail += int(n_new)
@@ -256,7 +256,8 @@ def run_crater(s: CraterSetup, progress=None) -> dict:
                    eos_s=eos_s, eos_g=eos_g, axisym=True,
                    bc={"r_lo": "axis", "r_hi": "outflow", "z_lo": "outflow", "z_hi": "outflow"},
                    cfl=s.cfl, rk=s.rk, order=s.order, spall_strength=sigma, kernel=s.kernel, p_void=s.gas_pressure,
-                   gas_e_max=filler_e_max(material), alpha_min=s.alpha_eps, alpha_void=s.alpha_void)
+                   gas_e_max=filler_e_max(material), alpha_min=s.alpha_eps,
+                   alpha_void=1.0 - s.void_alpha)
     sol = BNSolver(cfg, W0)
     law = CumulativeDamage(sol, *dmg) if tb else None
     jprobe = int(np.argmin(np.abs(sol.zc + s.probe_depth)))
