@@ -6,7 +6,7 @@ SCENE  ?= scenes/default.toml
 OUT    ?= results/default
 JOBS   ?= 2
 
-.PHONY: run test test-all bench setup clean
+.PHONY: run paper test test-all bench setup clean
 
 $(STAMP): pyproject.toml tools/make-venv.sh
 	@bash tools/make-venv.sh
@@ -15,6 +15,10 @@ setup: $(STAMP)
 
 run: $(STAMP)
 	$(BIN)/xcav run $(SCENE) -o $(OUT)
+
+# the paper's whole chain (beam -> MD hand-off -> channel, crater, scorecard) on $(JOBS) ranks
+paper: $(STAMP)
+	$(BIN)/mpirun -n $(JOBS) $(BIN)/xcav run scenes/paper.toml -o results/paper
 
 # fast, meaningful subset (slow physics runs excluded); whole suite < 15 min on 2 cores
 test: $(STAMP)

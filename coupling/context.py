@@ -2,6 +2,7 @@
 
 * ``code_hash()`` — SHA-256 of the source and data files of the xcav packages: the code version
   in every cache key (a stage's, a sweep item's, a study's resumable sweep);
+* ``versions()``, ``git_revision()`` — what a result was computed with (summary, report);
 * ``cache_root()`` — ``XCAV_CACHE_DIR``, default ``~/.cache/xcav``;
 * ``StageContext`` — scene, communicator, inputs, writers into the stage's own folder,
   ``progress`` (rate-limited status lines with an ETA on rank 0, on a terminal or not) and
@@ -44,6 +45,35 @@ def code_hash() -> str:
                 h.update(str(p.relative_to(PACKAGE_ROOT)).encode())
                 h.update(p.read_bytes())
     return h.hexdigest()
+
+
+def versions() -> dict:
+    """Versions of Python and of the packages a result depends on."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+    out = {"python": platform.python_version()}
+    for dist in ("xcav", "fenics-dolfinx", "dolfinx-solver-real", "petsc4py", "mpi4py", "lammps", "gmsh",
+                 "numpy", "numba", "xraydb"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            pass
+    return out
+
+
+def git_revision() -> dict:
+    """The git revision of the source tree (and whether tracked files differ from it)."""
+    import subprocess
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PACKAGE_ROOT, capture_output=True,
+                             text=True, timeout=5)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PACKAGE_ROOT,
+                               capture_output=True, text=True, timeout=5)
+        if rev.returncode == 0:
+            return {"revision": rev.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return {"revision": None, "dirty": None}
 
 
 def cache_root() -> Path:

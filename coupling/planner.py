@@ -37,7 +37,6 @@ import os
 import platform
 import shutil
 import socket
-import subprocess
 import sys
 import time
 import traceback
@@ -46,7 +45,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
 from coupling import cache, registry
-from coupling.context import PACKAGE_ROOT, StageContext, cache_root, code_hash
+from coupling.context import StageContext, cache_root, code_hash, git_revision, versions
 from coupling.errors import RunError, SceneError
 from coupling.io import atomic_copy, atomic_write_bytes, atomic_write_json, dumps_json
 from coupling.registry import Stage
@@ -138,31 +137,6 @@ class StageRecord:
     key: str = ""
     results: dict = field(default_factory=dict)
     error: str | None = None
-
-
-def versions() -> dict:
-    from importlib.metadata import version, PackageNotFoundError
-    out = {"python": platform.python_version()}
-    for dist in ("xcav", "fenics-dolfinx", "dolfinx-solver-real", "petsc4py", "mpi4py", "lammps", "gmsh",
-                 "numpy", "numba", "xraydb"):
-        try:
-            out[dist] = version(dist)
-        except PackageNotFoundError:
-            pass
-    return out
-
-
-def git_revision() -> dict:
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PACKAGE_ROOT, capture_output=True,
-                             text=True, timeout=5)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PACKAGE_ROOT,
-                               capture_output=True, text=True, timeout=5)
-        if rev.returncode == 0:
-            return {"revision": rev.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return {"revision": None, "dirty": None}
 
 
 class _Run:

@@ -155,6 +155,17 @@ def _config(sec: MdSection):
                          seed=sec.seed)
 
 
+def _paper_md() -> dict:
+    """The paper's MD numbers (coupling/data/paper_lif.toml [md]): for figures and the scorecard only."""
+    from coupling.paper import paper_data
+    return dict(paper_data()["md"])
+
+
+def _paper_beam() -> dict:
+    from coupling.paper import paper_data
+    return paper_data()["beam"]
+
+
 def fig5a(out, res):
     import matplotlib
     matplotlib.use("Agg")
@@ -194,9 +205,10 @@ def fig5a(out, res):
     ax[2].legend(fontsize=7)
     s = res["scaling"]
     # the paper's MD numbers are for its 19 kK case only
-    paper19 = abs(res["scaling"]["preserved"]["T_peak_K"] / 19000.0 - 1.0) <= 0.02
-    ax[2].set_title(f"P(r, t); peak axis {res['p_peak_axis_Pa'] / 1e9:.0f} GPa" + (" (paper 54)" if paper19 else "")
-                    + f", residual {res['p_residual_Pa'] / 1e9:.1f} GPa" + (" (paper 1-2)" if paper19 else ""),
+    pm = _paper_md()
+    paper19 = abs(res["scaling"]["preserved"]["T_peak_K"] / pm["T_peak_K"] - 1.0) <= 0.02
+    ax[2].set_title(f"P(r, t); peak axis {res['p_peak_axis_Pa'] / 1e9:.0f} GPa" + (f" (paper {pm['p_peak_axis_GPa']:g})" if paper19 else "")
+                    + f", residual {res['p_residual_Pa'] / 1e9:.1f} GPa" + (" (paper {:g}-{:g})".format(*pm["p_residual_GPa"]) if paper19 else ""),
                     fontsize=9)
     fig.suptitle(f"Hot core, scaled x{s['length_scale_factor']:.3g}: {s['atoms']} atoms, R = {R:.1f} nm, "
                  f"r_hot = {s['r_hot_m'] * 1e9:.2f} nm (R/r_hot = {s['preserved']['R_over_r_hot']:.0f}, paper "
@@ -239,7 +251,7 @@ def md_core(ctx: StageContext) -> dict:
         "t_flow_stop_ps": None if res["t_flow_stop_s"] is None else res["t_flow_stop_s"] * 1e12,
         "disordered_radius_nm": res["disordered_radius_m"] * 1e9,
         "disordered_fraction_in_r_hot": res["disordered_fraction_in_r_hot"],
-        "paper": {"p_peak_axis_GPa": 54.0, "T_peak_K": 19000.0, "p_residual_GPa": [1.0, 2.0]},
+        "paper": _paper_md(),
         "scaling": res["scaling"], "a_lat_A": res["a_lat_m"] * 1e10, "natoms": res["natoms"],
         "provenance": {**prov, "lammps_version": hotcore.lammps_version()},
         "details": {k: v for k, v in res.items() if k != "scaling"},
@@ -329,7 +341,8 @@ def channel_end(ctx: StageContext) -> dict:
     res = {"xi_threshold_kJ_cm3": None if xi_t is None else xi_t / KJCM3, "channel_lengths": lengths,
            "monotone_margin": th["monotone"], "note": th.get("note"),
            "state_at_threshold": th.get("state_at_threshold"),
-           "paper": {"xi_threshold_kJ_cm3": [12.0, 18.0], "channel_length_um_E1": [1000.0, 1100.0]},
+           "paper": {"xi_threshold_kJ_cm3": list(_paper_beam()["xi1_channel_end_kJcm3"]),
+                     "channel_length_um_E1": list(_paper_beam()["channel_end_depth_um"])},
            "inputs": {"p_residual_GPa": rec.p_residual_GPa, "Tm_K": rec.Tm_K, "Tm_source": rec.Tm_source,
                       "potential_provisional": rec.provenance.get("potential_provisional")}}
     # sensitivity to the one hand-off number the criterion assumes independent of depth

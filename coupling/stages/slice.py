@@ -212,15 +212,16 @@ def _piston(scene, mat, handoff):
     return piston_params(mat, over, src)
 
 
-def slow_stage(scene, mat: dict, handoff) -> tuple:
+def slow_stage(scene, mat: dict, handoff, use_handoff: bool = True) -> tuple:
     """The slow stage's physics (``continuum.solid.problem.SlowStage``) and where each number came
     from: conductivities from the material data; the melt's cavitation strength from the scene,
-    else the MD hand-off (effects.md_piston), else the material data's σ(T)."""
+    else the MD hand-off (effects.md_piston), else the material data's σ(T). ``use_handoff=False``:
+    the scene check before any stage ran (no record yet; the record's values are checked when read)."""
     from continuum.solid.problem import SlowStage
     th, liq = mat["thermal"], mat["liquid"]
     sec = scene.slice.slow
     src = {"k_solid_300": "material [thermal] k_solid_300", "k_liquid": "material [thermal] k_liquid"}
-    rec = _handoff(scene, handoff)
+    rec = _handoff(scene, handoff) if use_handoff else None
     if sec.tensile_strength is not None:
         ts, src["tensile_strength"] = ((1000.0, float(sec.tensile_strength)),), "scene [slice.slow]"
     elif rec is not None:
@@ -258,7 +259,7 @@ def validate(scene, planned) -> None:
         z_deep = max(list(sl.depths) * ("radius_vs_depth" in planned) + list(sl.history_depths) * ("history" in planned)
                      or [0.0])
         for beam in _beams(scene, mat):       # r_b grows with depth (Eq. 3): the deepest slice decides
-            _problem(scene, beam, z_deep, mat, piston, slow=slow_stage(scene, mat, None)[0])
+            _problem(scene, beam, z_deep, mat, piston, slow=slow_stage(scene, mat, None, use_handoff=False)[0])
 
 
 register_validator("radius_vs_depth", validate)
@@ -400,10 +401,28 @@ def radius_vs_depth(ctx: StageContext) -> dict:
         ctx.save_figure(fig, "fig4d.png")
     return {"rows": rows_d, "effects_ran": _effects(scene), "preset": scene.resolution.preset,
             "validity": validity,
+            "parameters": _parameters(piston, slow, mat),
             "parameter_sources": {**{f"piston.{k}": v for k, v in piston.sources.items()},
                                   **{f"slow.{k}": v for k, v in slow_src.items()},
                                   **_material_sources(mat)},
             "channel_end_um": _channel_end(rows_d)}
+
+
+def _parameters(piston, slow, mat: dict) -> dict:
+    """The piston's, the slow stage's and the constitutive model's uncertain values the sweep used
+    (SI), keyed as their sources are (``parameter_sources``)."""
+    from continuum.material import MaterialModel
+    out = {f"piston.{k}": v for k, v in piston.__dict__.items() if k != "sources"}
+    if slow is not None:
+        out["slow.tensile_strength"] = [list(p) for p in slow.tensile_strength]   # ((T_K, σ_Pa), ...)
+        out["slow.k_solid_300"], out["slow.k_liquid"] = slow.k_solid_300, slow.k_liquid
+    m = MaterialModel(mat)
+    cal = mat.get("calibrated", {})
+    fc = cal.get("damage_friction_coefficient", mat["damage"].get("friction_coefficient"))
+    out.update({"material.strength_HEL": m.HEL, "material.strength_viscosity": m.eta_v,
+                "material.damage_spall_strength": m.spall,
+                "material.damage_friction_coefficient": float(fc["value"] if isinstance(fc, dict) else fc)})
+    return out
 
 
 def slice_validity(scene, rows) -> list[str]:
