@@ -92,8 +92,35 @@ def verdict(ours, reference, tol) -> bool | None:
     raise ValueError(f"unknown tolerance {tol}")
 
 
+def _how_far(ours, reference, tol) -> str:
+    """By how much a failing entry misses: the values outside the band, or the relative error."""
+    if ours is None or tol is None:
+        return ""
+    vals = ours if isinstance(ours, list) else [ours]
+    if not all(_finite(v) for v in vals):
+        return ""
+    if "band" in tol:
+        lo, hi = tol["band"]
+        bad = [f"{v:.4g}" for v in vals if not lo <= v <= hi]
+        if bad:
+            return f"outside {lo:g}–{hi:g}: {', '.join(bad)}"
+        return f"max/min {max(vals) / min(vals):.3g} > {tol.get('max_over_min')}" if min(vals) > 0 else ""
+    if "rel" in tol and reference:
+        return f"off by {vals[0] / reference - 1.0:+.1%}"
+    if "abs" in tol and reference is not None:
+        return f"off by {vals[0] - reference:+.3g}"
+    return ""
+
+
 def _missing(stage: str) -> str:
     return f"not computed: stage {stage} is not in this run's outputs"
+
+
+def _unavailable(i, name: str, res, stage: str) -> str:
+    """Why a pulse's entry has no number: the pulse is not in the scene, or the stage did not run."""
+    if i is None:
+        return f"the scene has no pulse of the paper's {name}"
+    return _missing(stage) if res is None else ""
 
 
 def _pulses(scene):
@@ -125,11 +152,8 @@ def entries(results: dict, scene) -> list[dict]:
         e = _entry(f"xi{k}_surface", f"ξ{k} at the surface (absorbed energy density on the axis, z = 0)",
                    "kJ/cm³", "deposition.png", paper=pd["beam"][f"xi{k}_0_kJcm3"] if i is not None else None,
                    tolerance={"rel": SURFACE_XI_REL})
-        if i is None:
-            e["note"] = f"the scene has no pulse of the paper's {name} ({pd['beam'][f'{name}_uJ']} µJ, paper beam)"
-        elif dep is None:
-            e["note"] = _missing("deposition")
-        else:
+        e["note"] = _unavailable(i, name, dep, "deposition")
+        if not e["note"]:
             e["ours"] = dep["pulses"][i]["xi0_kJcm3"]
         out.append(e)
 
@@ -139,11 +163,8 @@ def entries(results: dict, scene) -> list[dict]:
     zband = list(pd["beam"]["channel_end_depth_um"])
     e = _entry("xi1_channel_end_energy", f"ξ1 on the axis at the measured channel end z = {zband[0]:g}–{zband[1]:g} µm (Eq. 4)",
                "kJ/cm³", "deposition.png", paper=band if i1 is not None else None, tolerance={"band": band})
-    if i1 is None:
-        e["note"] = "the scene has no pulse of the paper's E1"
-    elif dep is None:
-        e["note"] = _missing("deposition")
-    else:
+    e["note"] = _unavailable(i1, "E1", dep, "deposition")
+    if not e["note"]:
         p = dep["pulses"][i1]
         e["ours"] = [p["xi_at_1100um_kJcm3"], p["xi_at_1000um_kJcm3"]]
     out.append(e)
@@ -165,11 +186,8 @@ def entries(results: dict, scene) -> list[dict]:
 
     e = _entry("xi1_channel_end_slice", "ξ1 channel end, depth slice: first depth with no open channel",
                "µm", "fig4d.png", paper=zband if i1 is not None else None, tolerance={"band": zband})
-    if i1 is None:
-        e["note"] = "the scene has no pulse of the paper's E1"
-    elif rvd is None:
-        e["note"] = _missing("radius_vs_depth")
-    else:
+    e["note"] = _unavailable(i1, "E1", rvd, "radius_vs_depth")
+    if not e["note"]:
         key = f"{beams[i1].xi0 / 1e9:.0f}"
         z_end = (rvd.get("channel_end_um") or {}).get(key)
         e["ours"] = z_end
@@ -221,15 +239,16 @@ def entries(results: dict, scene) -> list[dict]:
         e = _entry(f"fig4d_xi{k}_radius", f"final channel radius, ξ{k}, every slice depth {zr[0]:g}–{zr[1]:g} µm",
                    "µm", "fig4d.png", paper=ref if i is not None else None,
                    tolerance={"band": list(bandr), "max_over_min": MAX_OVER_MIN})
-        if i is None:
-            e["note"] = f"the scene has no pulse of the paper's {name}"
-        elif rvd is None:
-            e["note"] = _missing("radius_vs_depth")
-        else:
+        e["note"] = _unavailable(i, name, rvd, "radius_vs_depth")
+        if not e["note"]:
             rows = _slice_rows(rvd, beams[i].xi0 / 1e9, *zr)
             if rows:
                 e["ours"] = [round(r["r_final_um"], 4) for r in rows]
                 e["note"] = "depths " + ", ".join(f"{r['depth_um']:g}" for r in rows) + " µm; band of the end-state issue"
+                fed = [f"{r['depth_um']:g}" for r in rows if r.get("fed")]
+                if fed:
+                    e["note"] += (f"; closed at {', '.join(fed)} µm: the column froze in contact with the returning wall "
+                                  "before it cavitated (docs/ENDSTATE.md)")
             else:
                 e["note"] = f"no slice depth in {zr[0]:g}–{zr[1]:g} µm"
         out.append(e)
@@ -253,11 +272,8 @@ def entries(results: dict, scene) -> list[dict]:
     e = _entry("damage_extent", f"radius where the damage stops at t = {dm['time_ns']:g} ns, ξ2 (390 / 660 µm)",
                "µm", "fig4d.png", paper=list(dm["extent_um"]) if i2 is not None else None,
                tolerance={"band": list(dm["extent_um"])})
-    if i2 is None:
-        e["note"] = "the scene has no pulse of the paper's E2"
-    elif rvd is None:
-        e["note"] = _missing("radius_vs_depth")
-    else:
+    e["note"] = _unavailable(i2, "E2", rvd, "radius_vs_depth")
+    if not e["note"]:
         rows = [r for r in _slice_rows(rvd, beams[i2].xi0 / 1e9, 0, math.inf) if r["depth_um"] in (390.0, 660.0)] \
             or _slice_rows(rvd, beams[i2].xi0 / 1e9, 100.0, 900.0)
         if rows:
@@ -322,6 +338,10 @@ def entries(results: dict, scene) -> list[dict]:
     for e in out:
         if e["pass"] is None:
             e["pass"] = verdict(e["ours"], e["reference"], e["tolerance"])
+        if e["pass"] is False:
+            off = _how_far(e["ours"], e["reference"], e["tolerance"])
+            if off:
+                e["note"] = (e["note"] + "; " if e["note"] else "") + off
     got = [e["id"] for e in out]
     assert tuple(got) == REQUIRED, got
     return out
