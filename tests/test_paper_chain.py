@@ -59,8 +59,13 @@ def mini(tmp_path_factory):
     return d / "out", summary
 
 
-def test_md_handoff_values_reach_the_piston_and_the_slow_stage(mini):
-    out, s = mini
+def test_miniature_chain(mini):
+    """One test for the one miniature run (xdist would run a module fixture once per worker)."""
+    _check_handoff_reaches_the_piston_and_the_slow_stage(*mini)
+    _check_scorecard_has_every_required_entry_with_the_papers_numbers(*mini)
+
+
+def _check_handoff_reaches_the_piston_and_the_slow_stage(out, s):
     hand = s["results"]["md_handoff"]
     rvd = s["results"]["radius_vs_depth"]
     src, val = rvd["parameter_sources"], rvd["parameters"]
@@ -77,12 +82,12 @@ def test_md_handoff_values_reach_the_piston_and_the_slow_stage(mini):
     assert set(src) <= set(val)
     assert not src["piston.c_rarefaction"].startswith("MD")
     # the same numbers drove the history stage's piston (its r(t) exists and the cavity grew)
+    assert s["results"]["history"]["parameters"] == val and s["results"]["history"]["parameter_sources"] == src
     h = s["results"]["history"]["depths"]["390"]
     assert h["r_max_um"] > 1.0
 
 
-def test_scorecard_has_every_required_entry_with_the_papers_numbers(mini):
-    out, s = mini
+def _check_scorecard_has_every_required_entry_with_the_papers_numbers(out, s):
     card = json.loads((out / "scorecard.json").read_text())
     ids = [e["id"] for e in card["entries"]]
     assert tuple(ids) == REQUIRED

@@ -402,10 +402,15 @@ def radius_vs_depth(ctx: StageContext) -> dict:
     return {"rows": rows_d, "effects_ran": _effects(scene), "preset": scene.resolution.preset,
             "validity": validity,
             "parameters": _parameters(piston, slow, mat),
-            "parameter_sources": {**{f"piston.{k}": v for k, v in piston.sources.items()},
-                                  **{f"slow.{k}": v for k, v in slow_src.items()},
-                                  **_material_sources(mat)},
+            "parameter_sources": _sources(piston, slow_src, mat),
             "channel_end_um": _channel_end(rows_d)}
+
+
+def _sources(piston, slow_src: dict, mat: dict) -> dict:
+    """Where each piston, slow-stage and material parameter came from (default, material data,
+    scene, MD hand-off), keyed as ``_parameters``."""
+    return {**{f"piston.{k}": v for k, v in piston.sources.items()},
+            **{f"slow.{k}": v for k, v in slow_src.items()}, **_material_sources(mat)}
 
 
 def _parameters(piston, slow, mat: dict) -> dict:
@@ -691,7 +696,7 @@ def radius_sensitivity(ctx: StageContext) -> dict:
 def history(ctx: StageContext) -> dict:
     from continuum.solid.slice import run_slice
     from mpi4py import MPI
-    scene, mat, piston, beams, slow, _ = _setup(ctx)
+    scene, mat, piston, beams, slow, slow_src = _setup(ctx)
     try:
         beam = beams[scene.slice.history_pulse]
     except IndexError:
@@ -736,6 +741,7 @@ def history(ctx: StageContext) -> dict:
         merged.update(d)
     out["depths"] = merged
     out["effects_ran"] = _effects(scene)
+    out["parameters"], out["parameter_sources"] = _parameters(piston, slow, mat), _sources(piston, slow_src, mat)
     return out
 
 
