@@ -77,3 +77,24 @@ def test_history_with_a_1J_pulse_under_mpirun_fails_like_the_serial_run(tmp_path
     assert len(err) == 1 and "inverted element" in err[0] and "Traceback" not in p.stderr
     assert wall < t_serial + 10.0, (wall, t_serial)
     assert json.loads((tmp_path / "mpi" / "summary.json").read_text())["status"] == "failed"
+
+
+def test_crater_sweep_splits_over_ranks_and_gives_the_serial_table(tmp_path):
+    """mpirun -n 2: each rank runs its share of the ξ sweep (not the whole sweep twice); the table
+    and the figures are the serial run's."""
+    xcav = Path(sys.executable).with_name("xcav")
+    over = ["--set", "crater.n_r=40", "--set", "crater.n_z=60", "--set", 'crater.t_end="0.1 ns"',
+            "--set", 'crater.xi=["14 kJ/cm^3","21 kJ/cm^3","28 kJ/cm^3"]']
+    scene = str(ROOT / "scenes" / "fig6.toml")
+    e = dict(os.environ, XCAV_CACHE_DIR=str(tmp_path / "c1"))
+    s = subprocess.run([str(xcav), "run", scene, "-o", str(tmp_path / "serial")] + over, cwd=ROOT, env=e,
+                       capture_output=True, text=True, timeout=300)
+    assert s.returncode == 0, s.stderr
+    p, _wall, _ = _mpirun([str(xcav), "run", scene, "-o", str(tmp_path / "mpi")] + over, tmp_path, timeout=300)
+    assert p.returncode == 0, p.stderr
+    # rank 0 reports its share: 2 of the 3 ξ (the whole sweep on each rank would say 3/3)
+    assert "[2/2] xi" in p.stdout and "[3/3] xi" not in p.stdout, p.stdout
+    a = (tmp_path / "serial" / "crater_sweep.csv").read_text()
+    assert a == (tmp_path / "mpi" / "crater_sweep.csv").read_text() and len(a.splitlines()) == 4
+    for f in ("fig6a.png", "fig6bc.png", "fig6de.png", "bn_fields.xdmf"):
+        assert (tmp_path / "mpi" / f).exists(), f

@@ -133,7 +133,7 @@ def _nearest(xis, target):
 @stage(produces=("crater_thresholds",), sections=("crater", "material"))
 @scene_keys(SCENE_KEYS)
 def crater_thresholds(ctx: StageContext) -> dict:
-    from continuum.bn.crater import sweep, thresholds
+    from continuum.bn.crater import thresholds
 
     sec = ctx.scene.crater
     base = base_setup(sec)
@@ -142,7 +142,7 @@ def crater_thresholds(ctx: StageContext) -> dict:
     keep = {_nearest(xis, pc * KJCM3), _nearest(xis, pv * KJCM3)}
     import time
     t0 = time.perf_counter()
-    rows, runs = sweep(xis, base, progress=ctx.progress, keep=tuple(keep), workers=sec.workers)
+    rows, runs = _sweep(ctx, xis, base, tuple(keep), sec.workers)
     sweep_wall = time.perf_counter() - t0
     xc, xv = thresholds(rows)
     cols = ["xi_kJcm3", "crater", "cavity", "crater_depth_um", "crater_radius_um", "spall_depth_um",
@@ -161,16 +161,37 @@ def crater_thresholds(ctx: StageContext) -> dict:
                "spall_strength_Pa": rows[0]["sigma"] if sec.failure == "stress" else None,
                "damage_sigma0_Pa_lambda_K": rows[0]["damage"]}
     ctx.write_json("crater.json", summary)
-    # the run at the crater threshold (or the one nearest 14 kJ/cm3) drives Fig. 6B–E
+    # the run at the crater threshold (or the one nearest 14 kJ/cm3) drives Fig. 6B–E (rank 0 holds
+    # the kept runs and writes the files)
     xi_thr = xc * KJCM3 if xc is not None else _nearest(xis, pc * KJCM3)
-    if xi_thr not in runs:
-        from continuum.bn.crater import CraterSetup, run_crater
-        r = run_crater(CraterSetup(**{**base.__dict__, "xi": xi_thr}))
-        r.pop("solver", None)
-        runs[xi_thr] = r
-    _figures(ctx, runs, xi_thr, sec, xc, xv)
-    _xdmf(ctx, runs[xi_thr], sec.xdmf_frames, xi_thr)
+    if ctx.is_root:
+        if xi_thr not in runs:
+            from continuum.bn.crater import CraterSetup, run_crater
+            r = run_crater(CraterSetup(**{**base.__dict__, "xi": xi_thr}))
+            r.pop("solver", None)
+            runs[xi_thr] = r
+        _figures(ctx, runs, xi_thr, sec, xc, xv)
+        _xdmf(ctx, runs[xi_thr], sec.xdmf_frames, xi_thr)
+    ctx.checkpoint()
     return summary
+
+
+def _sweep(ctx, xis, base, keep, workers):
+    """The ξ sweep over the run's MPI ranks: rank k runs every size-th ξ (with its share of the
+    ``workers`` processes); every rank gets all rows, rank 0 the kept runs (the figures' data).
+    One rank: ``continuum.bn.crater.sweep`` as it is."""
+    from continuum.bn.crater import sweep
+    comm = ctx.comm
+    if comm.size == 1:
+        return sweep(xis, base, progress=ctx.progress, keep=keep, workers=workers)
+    mine = xis[comm.rank::comm.size]
+    rows_m, runs_m = sweep(mine, base, progress=ctx.progress, keep=keep,
+                           workers=max(1, workers // comm.size)) if mine else ([], {})
+    got = comm.allgather(dict(zip(mine, rows_m)))
+    by_xi = {xi: row for d in got for xi, row in d.items()}
+    kept = comm.gather(runs_m, root=0)
+    runs = {xi: r for d in kept for xi, r in d.items()} if ctx.is_root else {}
+    return [by_xi[xi] for xi in xis], runs
 
 
 def _signed_map(ax, x, y, p_GPa, shading):
