@@ -1,0 +1,705 @@
+r"""The axisymmetric (r, z) channel: total-Lagrangian finite-strain dynamics on the meridian plane.
+
+Equations (reference coordinates X = (R, Z), Z the depth below the free surface, current
+x = X + u(X, t), u = (u_r, u_z); axisymmetric, no swirl):
+
+* Kinematics: in the order (r, z, θ)
+
+  .. math:: F = \begin{pmatrix} 1+\partial_R u_r & \partial_Z u_r & 0\\ \partial_R u_z & 1+\partial_Z u_z & 0\\
+            0 & 0 & 1 + u_r/R \end{pmatrix},\qquad J = \det F
+
+  (the hoop stretch r/R = 1 + u_r/R).
+* Momentum (weak form, test function w, measure dV_0 = 2π R dR dZ):
+
+  .. math:: \int \rho_0\,\ddot u\cdot w\,dV_0 + \int \bar P : \delta\bar F(w)\,dV_0
+            = \int_{wall} p_k\,(-n)\cdot w\,2\pi r\,ds - \int_{outer}\big(\rho_0 c_L v_n n + \rho_0 c_S v_t
+            + \beta G\,u_n n / \rho_n\big)\cdot w\,dA_0
+
+  — the cavity pressure p_k of wall segment k acts on the *current* segment (a follower load,
+  n its current outward normal, exact for linear segments with the 2πr weight); the free surface
+  z = 0 is traction free; the far boundary carries the Lysmer–Kuhlemeyer dashpot (Lysmer &
+  Kuhlemeyer 1969: normal impedance ρ0 c_L, tangential ρ0 c_S) in parallel with the static
+  stiffness of the elastic exterior, β G u_n/ρ_n (Lamé: β = 2 outside a cylinder r = r_out,
+  β = 4 outside a sphere), as in the slice (``continuum.solid.slice``); the channel's bottom
+  z = z_max is a roller (u_z = 0: below it the channel is the z-invariant depth slice), the axis
+  (sphere geometry) has u_r = 0, the sphere's symmetry plane u_z = 0.
+* Element: bilinear quadrilaterals, 2×2 Gauss points, with the F-bar method in its
+  mean-dilatation form (de Souza Neto, Perić, Dutko & Owen 1996, Int. J. Solids Struct. 33, 3277;
+  Nagtegaal, Parks & Rice 1974) against volumetric locking of the isochoric plastic flow: at each
+  point F̄ = (J_0/J)^{1/3} F with J_0 = v_c/V_c the cell's exact volume ratio (Σ W J / Σ W: 2×2
+  Gauss integrates r det ∂x/∂ξ of a bilinear cell exactly). The material sees F̄; with the
+  Kirchhoff stress τ = J_0 (σ − q I) the internal virtual work is
+
+  .. math:: \bar P:\delta\bar F = \operatorname{dev}\tau : (\delta F\,F^{-1})
+            + \bar p_c\,\frac{\delta v_c}{v_c},\qquad \bar p_c = \frac{1}{3V_c}\int_c \operatorname{tr}\tau\,dV_0,
+            \quad \delta v_c = \int_c J\,F^{-T}:\delta F\,dV_0,
+
+  all integrated at the Gauss points (the exact variation of the energy of F̄, so the internal
+  work and the material's energy equation stay consistent, and a uniform pressure is in exact
+  discrete equilibrium: the patch test). σ is the Cauchy stress of the problem's ONE material model
+  (``continuum.material.MaterialModel`` through ``update``: the general 3×3 spectral return map,
+  since F has the off-diagonal shear ∂_Z u_r, ∂_R u_z; EOS, J2, damage, melting), q the artificial
+  viscosity (``continuum.solid.viscosity``, one value per cell from d ln J_0/dt and the cell size).
+* Discretisation with DOLFINx: on the gmsh mesh (``meshes.channel``) the strain–displacement
+  operators D_R = ∫ q ∂_R φ dV_0, D_Z = ∫ q ∂_Z φ dV_0, N = ∫ q φ/R dV_0 (q a quadrature test
+  function) at the Gauss points, their weights ∫ q dV_0 and the lumped mass
+  ∫ ρ0 φ dV_0 (row sums) are compiled DOLFINx forms assembled once into sparse matrices; the time
+  loop applies them (and their transposes for the forces B^T P) as sparse products and vectorised
+  array arithmetic — no Python loop over cells or points; the constitutive update is compiled.
+* Time integration: explicit central differences (leapfrog), adaptive step
+  dt = cfl · min_cells h/(c + viscous signal speed) (h the cell's smallest median, bounded by
+  √2 A / max diagonal for distorted cells; c the largest longitudinal speed of its points), bounded
+  by the piston stiffness on the wall nodes and by a growth limit of 10 % per step; the run starts
+  at 5 % of the CFL step (the shocked wave speed is several times c at rest) — the slice's rule.
+* Cavity pressure: a law per wall segment: the gas piston (``PistonParams``: every segment is the
+  piston contract at its depth, ξ(z_k), initial radius r_w(z_k), unloading delay t_d(z_k), compiled
+  twin ``continuum.solid.channel_kernel``), or a prescribed uniform p(t) (verification).
+* Energy balance (``continuum.solid.energy``): piston work = kinetic + internal + boundary outflow
+  (+ damping); the mechanical form W_p = KE + W_int + W_out + W_damp with the trapezoidal stress
+  work W_int.
+
+Not (yet) in this model, stated in every result's ``info["validity"]``: rezoning of the thinning
+wall cells (the step shrinks with the wall's hoop stretch), the quasi-1D gas column along z (the
+piston of each segment is the slice's law at its depth), the slow stage, MPI decomposition
+(the run is on one rank; ``comm`` must have size 1).
+
+No material number is set here: they are the material model's (``continuum/data/<material>.toml``)
+and the piston law's (``continuum.solid.piston``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import time as _time
+
+import numpy as np
+
+from xcav.errors import InputError, SolverError
+
+from continuum.solid.energy import energy_balance
+from continuum.solid.piston import GasPiston, PistonParams
+from continuum.solid.problem import SolidProblem, SolverSettings
+from continuum.solid.viscosity import bulk_viscosity, signal_speed
+
+OUTER_BCS = ("dashpot", "free", "fixed")
+SURFACE_BCS = ("free", "roller")
+
+
+def _check_length(owner, name, v, allowed="a positive finite length"):
+    if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+        raise InputError(f"{owner}.{name}", v, allowed)
+
+
+@dataclass(kw_only=True)
+class ChannelProblem(SolidProblem):
+    """The channel: a cavity wall r_w(z) from the free surface z = 0 down to z_max, solid out to
+    r_out (``meshes.channel``). ``xi``: the absorbed energy density on the axis, a number or a
+    callable ξ(z) (the gas piston's ΔP per depth); ``r_wall``: a number or a callable r_w(z).
+    ``surface_bc = "roller"`` replaces the free surface by a symmetry plane (u_z = 0): the
+    z-invariant strip that must reproduce the depth slice."""
+    r_wall: object                       # m, wall radius: number or callable r_w(z)
+    z_max: float                         # m, depth of the domain (bottom roller)
+    r_out: float = 40e-6                 # m, far radial boundary
+    xi: object = 0.0                     # J/m3 on the axis: number or callable ξ(z)
+    outer_bc: str = "dashpot"
+    surface_bc: str = "free"
+    depth0: float = 0.0                  # m, depth of the mesh's top z = 0 (0: the free surface; > 0: a strip
+                                         # of the channel at that depth, for the piston's ξ(z) and delay)
+
+    def __post_init__(self):
+        super().__post_init__()
+        _check_length("ChannelProblem", "z_max", self.z_max)
+        if not (isinstance(self.depth0, (int, float)) and math.isfinite(self.depth0) and self.depth0 >= 0):
+            raise InputError("ChannelProblem.depth0", self.depth0, "a depth >= 0")
+        _check_length("ChannelProblem", "r_out", self.r_out)
+        if not (callable(self.r_wall) or isinstance(self.r_wall, (int, float))):
+            raise InputError("ChannelProblem.r_wall", self.r_wall, "a wall radius (m) or a callable r_w(z)")
+        if not callable(self.r_wall):
+            _check_length("ChannelProblem", "r_wall", self.r_wall, "a positive initial cavity radius")
+            if not self.r_out > 1.5 * self.r_wall:
+                raise InputError("ChannelProblem.r_out", self.r_out,
+                                 f"an outer radius > 1.5 x the cavity radius ({self.r_wall:.3g} m)")
+        if self.outer_bc not in OUTER_BCS:
+            raise InputError("ChannelProblem.outer_bc", self.outer_bc, "one of " + ", ".join(OUTER_BCS))
+        if self.surface_bc not in SURFACE_BCS:
+            raise InputError("ChannelProblem.surface_bc", self.surface_bc, "one of " + ", ".join(SURFACE_BCS))
+        if not callable(self.xi) and not (isinstance(self.xi, (int, float)) and self.xi >= 0
+                                          and math.isfinite(self.xi)):
+            raise InputError("ChannelProblem.xi", self.xi, "a non-negative energy density or a callable ξ(z)")
+
+
+@dataclass(kw_only=True)
+class SphereProblem(SolidProblem):
+    """Verification geometry: a spherical cavity of radius ``a`` in a shell out to ``b``, meshed as
+    the quarter meridian (axis and symmetry plane), under a prescribed uniform pressure."""
+    a: float
+    b: float
+    outer_bc: str = "dashpot"
+
+    def __post_init__(self):
+        super().__post_init__()
+        _check_length("SphereProblem", "a", self.a)
+        _check_length("SphereProblem", "b", self.b)
+        if not self.b > 1.5 * self.a:
+            raise InputError("SphereProblem.b", self.b, f"an outer radius > 1.5 x a ({self.a:.3g} m)")
+        if self.outer_bc not in OUTER_BCS:
+            raise InputError("SphereProblem.outer_bc", self.outer_bc, "one of " + ", ".join(OUTER_BCS))
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChannelSettings(SolverSettings):
+    """The slice's settings (radial law ``n_wall``/``h_wall``, ``grading``, ``h_max``; time loop) plus
+    the axial size law of the channel and the angular resolution of the sphere."""
+    h_surf: float | None = None          # m, first element below the surface (default: the wall's h)
+    grading_z: float = 1.06              # geometric ratio of element sizes away from the surface
+    h_zmax: float = 2.0e-6               # m, largest axial element
+    n_theta: int = 32                    # sphere: elements over the quarter meridian
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.h_surf is not None:
+            _check_length("ChannelSettings", "h_surf", self.h_surf)
+        _check_length("ChannelSettings", "h_zmax", self.h_zmax)
+        if not (isinstance(self.n_theta, int) and self.n_theta >= 2):
+            raise InputError("ChannelSettings.n_theta", self.n_theta, "an integer >= 2")
+
+
+@dataclass
+class ChannelResult:
+    t: np.ndarray                        # (n_hist,) s
+    X_wall: np.ndarray                   # (n_wall, 2) reference positions of the wall nodes (along the wall)
+    x_wall: np.ndarray                   # (n_hist, n_wall, 2) their current positions
+    p_wall: np.ndarray                   # (n_hist, n_seg) segment pressures
+    energy: dict
+    r_max: np.ndarray                    # (n_wall,) largest wall radius reached per wall node
+    info: dict = field(default_factory=dict)
+    fields: list = field(default_factory=list)
+
+    @property
+    def depth(self) -> np.ndarray:
+        return self.X_wall[:, 1]
+
+    @property
+    def r_wall(self) -> np.ndarray:
+        """(n_hist, n_wall) current radius r of the wall nodes."""
+        return self.x_wall[:, :, 0]
+
+    @property
+    def r_final(self) -> np.ndarray:
+        return self.x_wall[-1, :, 0]
+
+
+class MeridianOperators:
+    """DOLFINx forms of the meridian model, compiled and assembled once into sparse operators."""
+
+    def __init__(self, mesh_data, rho0: float):
+        from mpi4py import MPI  # noqa: F401  (mpi4py before dolfinx)
+        import basix.ufl
+        import dolfinx.fem as fem
+        import ufl
+        mesh = mesh_data.mesh
+        if mesh.comm.size != 1:
+            raise InputError("channel comm", mesh.comm.size, "one rank (the channel has no MPI decomposition yet)")
+        self.mesh = mesh
+        V = fem.functionspace(mesh, ("Lagrange", 1))
+        X = ufl.SpatialCoordinate(mesh)
+        R = X[0]
+        two_pi = 2.0 * math.pi
+        u = ufl.TrialFunction(V)
+
+        def ops(degree):
+            Qe = basix.ufl.quadrature_element(mesh.basix_cell(), value_shape=(), degree=degree)
+            Q = fem.functionspace(mesh, Qe)
+            q = ufl.TestFunction(Q)
+            dxq = ufl.dx(metadata={"quadrature_degree": degree})
+            forms = [fem.form(q * u.dx(0) * two_pi * R * dxq), fem.form(q * u.dx(1) * two_pi * R * dxq),
+                     fem.form(q * u * two_pi * dxq)]                 # ∂_R, ∂_Z, φ/R (all × 2πR)
+            mats = [fem.assemble_matrix(f).to_scipy().tocsr() for f in forms]
+            W = fem.assemble_vector(fem.form(q * two_pi * R * dxq)).array.copy()
+            order = Q.dofmap.list.ravel()                            # rows cell-major: cell c, point k
+            mats = [m[order] for m in mats]
+            return mats, W[order], Q.dofmap.list.shape[1]
+
+        (self.DR, self.DZ, self.NH), self.W, self.n_pt = ops(2)     # 2×2 Gauss points
+        self.DRt, self.DZt, self.NHt = (m.T.tocsr() for m in (self.DR, self.DZ, self.NH))
+        w = ufl.TestFunction(V)
+        self.M = fem.assemble_vector(fem.form(rho0 * w * two_pi * R * ufl.dx)).array.copy()
+        xd = V.tabulate_dof_coordinates()
+        self.X = np.ascontiguousarray(xd[:, :2])                    # reference node positions (dof order)
+        self.cells = V.dofmap.list.copy()                           # (n_cells, 4) dofs, tensor-product order
+        self.n_cells = self.cells.shape[0]
+        # vertex -> dof (degree-1 Lagrange: dofs sit on the vertices in the reference order)
+        tdim = mesh.topology.dim
+        mesh.topology.create_connectivity(tdim, 0)
+        mesh.topology.create_connectivity(tdim - 1, 0)
+        c2v = mesh.topology.connectivity(tdim, 0).array.reshape(self.n_cells, -1)
+        self.v2d = np.empty(mesh.topology.index_map(0).size_local + mesh.topology.index_map(0).num_ghosts, np.int64)
+        self.v2d[c2v.ravel()] = self.cells.ravel()
+        self.f2v = mesh.topology.connectivity(tdim - 1, 0)
+        self.facet_tags = mesh_data.facet_tags
+        self.cell_R = self.X[self.cells, 0].mean(axis=1)            # for messages
+        self.cell_Z = self.X[self.cells, 1].mean(axis=1)
+
+    def facets(self, tag: int) -> np.ndarray:
+        """(n, 2) dof pairs of the boundary facets with this tag."""
+        ids = self.facet_tags.find(tag)
+        v = np.array([self.f2v.links(f) for f in ids], dtype=np.int64).reshape(-1, 2)
+        return self.v2d[v]
+
+    def nodes(self, tag: int) -> np.ndarray:
+        return np.unique(self.facets(tag))
+
+    def grad(self, ur, uz):
+        """(F_rr, F_rz, F_zr, F_zz, F_θθ) at the Gauss points."""
+        DR, DZ, NH, W = self.DR, self.DZ, self.NH, self.W
+        return (1.0 + DR @ ur / W, DZ @ ur / W, DR @ uz / W, 1.0 + DZ @ uz / W, 1.0 + NH @ ur / W)
+
+
+class Element:
+    """The F-bar Q1 element on the operators: kinematics, internal forces and cell sizes, compiled
+    (``continuum.solid.channel_kernel``), with the numpy expressions as the reference
+    (``*_reference``, tested equal)."""
+
+    def __init__(self, ops: MeridianOperators):
+        self.ops = ops
+        pat = [(m.indptr, m.indices) for m in (ops.DR, ops.DZ, ops.NH)]
+        if any(not (np.array_equal(pat[0][0], p[0]) and np.array_equal(pat[0][1], p[1])) for p in pat[1:]):
+            raise RuntimeError("channel operators do not share one sparsity pattern")
+        i64 = lambda a: np.ascontiguousarray(a, dtype=np.int64)  # noqa: E731
+        self.P = (i64(ops.DR.indptr), i64(ops.DR.indices), ops.DR.data, ops.DZ.data, ops.NH.data, ops.W)
+        self.n_pt = ops.n_pt
+        n_q = len(ops.W)
+        n_c = n_q // self.n_pt
+        self.V = np.ascontiguousarray(ops.W.reshape(n_c, self.n_pt).sum(axis=1))   # reference cell volumes
+        self.Fq = [np.empty(n_q) for _ in range(5)]
+        self.J, self.J0 = np.empty(n_q), np.empty(n_c)
+        self.F = np.zeros((n_q, 3, 3))
+        self.S = np.empty(n_c)
+        self.f = np.zeros((ops.X.shape[0], 2))
+        self.h = np.empty(n_c)
+        self.cells = np.ascontiguousarray(ops.cells, dtype=np.int64)
+
+    @property
+    def Ftt(self):
+        return self.Fq[4]
+
+    def kinematics(self, u) -> float:
+        """F at the points, J, the cells' J0 and F̄ (self.F) of the displacement u (n_node, 2);
+        returns min(J, J0, F_θθ) (<= 0: an inverted element, F̄ then not set)."""
+        from continuum.solid import channel_kernel as ck
+        ur, uz = np.ascontiguousarray(u[:, 0]), np.ascontiguousarray(u[:, 1])
+        ck.grad5(*self.P, ur, uz, *self.Fq)
+        return ck.fbar(self.n_pt, self.ops.W, self.V, *self.Fq, self.J, self.J0, self.F)
+
+    def force(self, sig, qc):
+        """Internal nodal forces (n_node, 2) of the Cauchy stress sig (n_q, 3, 3) and the cells'
+        viscous pressure qc at the current kinematics (a view of a buffer: copy to keep)."""
+        from continuum.solid import channel_kernel as ck
+        ck.internal_force(self.n_pt, *self.P, self.V, *self.Fq, self.J, self.J0,
+                          np.ascontiguousarray(sig, dtype=float), qc, self.S, self.f)
+        return self.f
+
+    def size(self, u):
+        from continuum.solid import channel_kernel as ck
+        return ck.cell_size(self.ops.X, np.ascontiguousarray(u), self.cells, self.h)
+
+    # ---- the numpy reference (the obviously-right expressions)
+    def kinematics_reference(self, u):
+        ops = self.ops
+        Frr, Frz, Fzr, Fzz, Ftt = ops.grad(u[:, 0], u[:, 1])
+        J = (Frr * Fzz - Frz * Fzr) * Ftt
+        n_c = len(J) // self.n_pt
+        cell_of_q = np.repeat(np.arange(n_c), self.n_pt)
+        J0 = np.bincount(cell_of_q, weights=ops.W * J, minlength=n_c) / self.V
+        al = (J0[cell_of_q] / J) ** (1.0 / 3.0)
+        F = np.zeros((len(J), 3, 3))
+        F[:, 0, 0], F[:, 0, 1], F[:, 1, 0], F[:, 1, 1], F[:, 2, 2] = (al * Frr, al * Frz, al * Fzr, al * Fzz,
+                                                                      al * Ftt)
+        return (Frr, Frz, Fzr, Fzz, Ftt, J), J0, F
+
+    def force_reference(self, u, sig, qc):
+        ops = self.ops
+        (Frr, Frz, Fzr, Fzz, Ftt, J), J0, _ = self.kinematics_reference(u)
+        cell_of_q = np.repeat(np.arange(len(J0)), self.n_pt)
+        J0q, qq = J0[cell_of_q], qc[cell_of_q]
+        t_rr = J0q * (sig[:, 0, 0] - qq)
+        t_zz = J0q * (sig[:, 1, 1] - qq)
+        t_tt = J0q * (sig[:, 2, 2] - qq)
+        t_rz = J0q * 0.5 * (sig[:, 0, 1] + sig[:, 1, 0])
+        tr3 = (t_rr + t_zz + t_tt) / 3.0
+        # volumetric part: the cell's mean of tr τ / 3 acting on its exact volume change
+        S = np.bincount(cell_of_q, weights=ops.W * tr3, minlength=len(J0))
+        pv = S[cell_of_q] * J / (self.V[cell_of_q] * J0q)
+        a_rr, a_zz, a_tt = t_rr - tr3 + pv, t_zz - tr3 + pv, t_tt - tr3 + pv
+        d2 = Frr * Fzz - Frz * Fzr
+        i_rr, i_rz, i_zr, i_zz = Fzz / d2, -Frz / d2, -Fzr / d2, Frr / d2      # F^{-1} (2×2 block)
+        P_rr = a_rr * i_rr + t_rz * i_rz
+        P_rz = a_rr * i_zr + t_rz * i_zz
+        P_zr = t_rz * i_rr + a_zz * i_rz
+        P_zz = t_rz * i_zr + a_zz * i_zz
+        P_tt = a_tt / Ftt
+        f_r = ops.DRt @ P_rr + ops.DZt @ P_rz + ops.NHt @ P_tt
+        f_z = ops.DRt @ P_zr + ops.DZt @ P_zz
+        return np.stack([f_r, f_z], axis=1)
+
+    def size_reference(self, u):
+        xc = (self.ops.X + u)[self.ops.cells]                    # (n_c, 4, 2), tensor-product order
+        m1 = np.linalg.norm(0.5 * (xc[:, 0] + xc[:, 2]) - 0.5 * (xc[:, 1] + xc[:, 3]), axis=1)
+        m2 = np.linalg.norm(0.5 * (xc[:, 0] + xc[:, 1]) - 0.5 * (xc[:, 2] + xc[:, 3]), axis=1)
+        d1 = np.linalg.norm(xc[:, 3] - xc[:, 0], axis=1)
+        d2 = np.linalg.norm(xc[:, 2] - xc[:, 1], axis=1)
+        a_ = 0.5 * np.abs((xc[:, 3, 0] - xc[:, 0, 0]) * (xc[:, 2, 1] - xc[:, 1, 1])
+                          - (xc[:, 3, 1] - xc[:, 0, 1]) * (xc[:, 2, 0] - xc[:, 1, 0]))
+        return np.minimum(np.minimum(m1, m2), math.sqrt(2.0) * a_ / np.maximum(d1, d2))
+
+
+def _wall_segments(ops: MeridianOperators, tag: int, sphere: bool):
+    """Wall facets ordered along the wall (by depth on the channel, by the angle from the axis on
+    the sphere), each oriented so that rot(x_b − x_a) = (−t_z, t_r) points into the solid; and the
+    wall nodes in that order."""
+    seg = ops.facets(tag)
+    X = ops.X
+    mid = 0.5 * (X[seg[:, 0]] + X[seg[:, 1]])
+    key = np.arctan2(mid[:, 0], mid[:, 1]) if sphere else mid[:, 1]
+    seg = seg[np.argsort(key)]
+    # inward normal (into the solid): the cell adjacent to the facet lies on that side
+    t = X[seg[:, 1]] - X[seg[:, 0]]
+    nrm = np.stack([-t[:, 1], t[:, 0]], axis=1)
+    cen = _adjacent_cell_centres(ops, seg)
+    flip = np.einsum("ij,ij->i", cen - 0.5 * (X[seg[:, 0]] + X[seg[:, 1]]), nrm) < 0
+    seg[flip] = seg[flip][:, ::-1]
+    # the wall nodes in order along the wall
+    pts = np.unique(seg)
+    pm = X[pts]
+    kp = np.arctan2(pm[:, 0], pm[:, 1]) if sphere else pm[:, 1]
+    return seg, pts[np.argsort(kp)]
+
+
+def _adjacent_cell_centres(ops, seg):
+    """Centre of the cell that holds both nodes of each facet."""
+    cells = ops.cells
+    n = ops.X.shape[0]
+    # node -> cells incidence (sparse), then the common cell of the two nodes
+    import scipy.sparse as sp
+    rows = cells.ravel()
+    cols = np.repeat(np.arange(cells.shape[0]), cells.shape[1])
+    inc = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, cells.shape[0]))
+    both = inc[seg[:, 0]].multiply(inc[seg[:, 1]]).tocsr()
+    c = np.asarray(both.argmax(axis=1)).ravel()
+    return ops.X[cells[c]].mean(axis=1)
+
+
+def _outer_boundary(ops, tag, X):
+    """Per node of the outer boundary: its area (2π R weight, linear facets), unit outward normal."""
+    seg = ops.facets(tag)
+    if seg.size == 0:
+        return np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 2))
+    xa, xb = X[seg[:, 0]], X[seg[:, 1]]
+    L = np.linalg.norm(xb - xa, axis=1)
+    t = (xb - xa) / L[:, None]
+    nrm = np.stack([t[:, 1], -t[:, 0]], axis=1)
+    cen = _adjacent_cell_centres(ops, seg)
+    flip = np.einsum("ij,ij->i", cen - 0.5 * (xa + xb), nrm) > 0     # outward = away from the cell
+    nrm[flip] *= -1.0
+    Aa = 2.0 * math.pi * L * (2.0 * xa[:, 0] + xb[:, 0]) / 6.0
+    Ab = 2.0 * math.pi * L * (xa[:, 0] + 2.0 * xb[:, 0]) / 6.0
+    nodes = np.unique(seg)
+    idx = np.searchsorted(nodes, seg)
+    area = np.zeros(len(nodes))
+    nsum = np.zeros((len(nodes), 2))
+    np.add.at(area, idx[:, 0], Aa)
+    np.add.at(area, idx[:, 1], Ab)
+    np.add.at(nsum, idx[:, 0], Aa[:, None] * nrm)
+    np.add.at(nsum, idx[:, 1], Ab[:, None] * nrm)
+    nhat = nsum / np.maximum(np.linalg.norm(nsum, axis=1), 1e-300)[:, None]
+    return nodes, area, nhat
+
+
+class UniformPressure:
+    """A prescribed cavity pressure p(t), the same on every wall segment (verification)."""
+
+    def __init__(self, law, n_seg):
+        self.law, self.n_seg = law, n_seg
+        self.t_unloaded = getattr(law, "t_unloaded", None)
+
+    def pressure(self, t, r_seg, out):
+        out[:] = self.law(t, float(r_seg[0]) if len(r_seg) else 0.0)
+        return out
+
+    def stiffness(self, r_seg, out):
+        out[:] = 0.0
+        return out
+
+    def describe(self):
+        return self.law.describe() if hasattr(self.law, "describe") else {"kind": "prescribed"}
+
+
+class SegmentPistons:
+    """The gas piston on every wall segment: row k of ``PP`` is ``GasPiston.as_array()`` of the
+    piston contract at the segment's depth (ξ(z_k), initial radius r_w(z_k), delay t_d(z_k));
+    evaluated by the compiled ``continuum.solid.channel_kernel``. The Python ``GasPiston``s stay
+    the reference (``laws``)."""
+
+    def __init__(self, params: PistonParams, xi, r0, z, rho_material):
+        self.laws = [GasPiston(params, xi=float(x), r_b=float(r), z=float(zz), rho_material=rho_material)
+                     for x, r, zz in zip(xi, r0, z)]
+        self.PP = np.ascontiguousarray(np.stack([g.as_array() for g in self.laws]))
+        self.t_unloaded = max(g.t_unloaded for g in self.laws)
+
+    def pressure(self, t, r_seg, out):
+        from continuum.solid.channel_kernel import column_pressure
+        return column_pressure(self.PP, float(t), r_seg, out)
+
+    def stiffness(self, r_seg, out):
+        from continuum.solid.channel_kernel import column_stiffness
+        return column_stiffness(self.PP, r_seg, out)
+
+    def describe(self):
+        d = self.laws[0].describe()
+        return {"kind": "gas piston per wall segment", "n_segments": len(self.laws),
+                "dP_Pa_surface": self.laws[0].dP, "dP_Pa_bottom": self.laws[-1].dP,
+                "t_delay_s_bottom": self.laws[-1].t_d, "gamma": d["gamma"], "tau": d["tau"]}
+
+
+def _build_mesh(pb, st: ChannelSettings, comm):
+    from meshes.channel import channel_nodes, meridian_mesh, sphere_nodes
+    if isinstance(pb, SphereProblem):
+        h_wall = st.h_wall if st.h_wall is not None else pb.a / st.n_wall
+        nodes = sphere_nodes(pb.a, pb.b, h_wall, st.grading, st.h_max, st.n_theta)
+        return meridian_mesh(comm, nodes), h_wall
+    rw = pb.r_wall
+    r_ref = float(rw(0.0)) if callable(rw) else float(rw)
+    h_wall = st.h_wall if st.h_wall is not None else r_ref / st.n_wall
+    h_surf = st.h_surf if st.h_surf is not None else h_wall
+    nodes = channel_nodes(rw, pb.r_out, pb.z_max, h_wall, h_surf, st.grading, st.grading_z, st.h_max, st.h_zmax)
+    return meridian_mesh(comm, nodes), h_wall
+
+
+def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> ChannelResult:
+    """Run the (r, z) model on a ``ChannelProblem`` (or the verification ``SphereProblem``); see the
+    module docstring for the equations."""
+    from mpi4py import MPI
+    from meshes import channel as mc
+    comm = MPI.COMM_SELF if comm is None else comm
+    if comm.size != 1:
+        raise InputError("channel comm", comm.size, "one rank (the channel has no MPI decomposition yet)")
+    pb = problem
+    st = ChannelSettings() if settings is None else settings
+    if not isinstance(st, ChannelSettings):
+        raise InputError("channel settings", type(st).__name__, "ChannelSettings")
+    t_wall0 = _time.perf_counter()
+    mat = pb.material
+    rho0, G = mat.rho0, mat.G
+    c_L = math.sqrt((mat.K_S + 4.0 * G / 3.0) / rho0)
+    c_S = math.sqrt(G / rho0)
+    md, h_wall = _build_mesh(pb, st, comm)
+    ops = MeridianOperators(md, rho0)
+    X = ops.X
+    n_node, n_c, n_pt = X.shape[0], ops.n_cells, ops.n_pt
+    n_q = n_c * n_pt
+    sphere = isinstance(pb, SphereProblem)
+
+    # ---- boundaries
+    seg, wall_nodes = _wall_segments(ops, mc.WALL_TAG, sphere)
+    n_seg = len(seg)
+    fix_r = np.zeros(n_node, bool)
+    fix_z = np.zeros(n_node, bool)
+    if sphere:
+        fix_r[ops.nodes(mc.AXIS_TAG)] = True
+        fix_z[ops.nodes(mc.PLANE_TAG)] = True
+        beta = 4.0
+    else:
+        fix_z[ops.nodes(mc.BOTTOM_TAG)] = True
+        if pb.surface_bc == "roller":
+            fix_z[ops.nodes(mc.SURFACE_TAG)] = True
+        beta = 2.0
+    o_nodes, o_area, o_n = _outer_boundary(ops, mc.OUTER_TAG, X)
+    o_rad = (np.hypot(X[o_nodes, 0], X[o_nodes, 1]) if sphere else X[o_nodes, 0])
+    if pb.outer_bc == "fixed":
+        fix_r[o_nodes] = True
+        fix_z[o_nodes] = True
+    dashpot = pb.outer_bc == "dashpot"
+
+    # ---- the cavity-pressure law per wall segment
+    Xm = 0.5 * (X[seg[:, 0]] + X[seg[:, 1]])
+    if isinstance(pb.piston, PistonParams):
+        if sphere:
+            raise InputError("SphereProblem.piston", "PistonParams", "a prescribed pressure law (verification geometry)")
+        z_seg = pb.depth0 + Xm[:, 1]
+        xi = pb.xi(z_seg) if callable(pb.xi) else np.full(n_seg, float(pb.xi))
+        law = SegmentPistons(pb.piston, np.broadcast_to(xi, (n_seg,)), Xm[:, 0], z_seg, rho0)
+    else:
+        law = UniformPressure(pb.piston, n_seg)
+    p_seg = np.zeros(n_seg)
+    k_seg = np.zeros(n_seg)
+
+    def r_of_seg(xc):
+        return 0.5 * (xc[seg[:, 0], 0] + xc[seg[:, 1], 0])
+
+    def ext_force(t, u, v):
+        """External nodal forces (follower pressure on the wall, outer dashpot + exterior stiffness)."""
+        xc = X + u
+        law.pressure(t, r_of_seg(xc), p_seg)
+        f = np.zeros((n_node, 2))
+        xa, xb = xc[seg[:, 0]], xc[seg[:, 1]]
+        tv = xb - xa
+        nL = np.stack([-tv[:, 1], tv[:, 0]], axis=1)              # inward normal × length (into the solid)
+        ca = 2.0 * math.pi * (2.0 * xa[:, 0] + xb[:, 0]) / 6.0 * p_seg
+        cb = 2.0 * math.pi * (xa[:, 0] + 2.0 * xb[:, 0]) / 6.0 * p_seg
+        for d in (0, 1):
+            f[:, d] += (np.bincount(seg[:, 0], weights=ca * nL[:, d], minlength=n_node)
+                        + np.bincount(seg[:, 1], weights=cb * nL[:, d], minlength=n_node))
+        f_wall = f.copy()
+        if dashpot:
+            vo, uo = v[o_nodes], u[o_nodes]
+            vn = np.einsum("ij,ij->i", vo, o_n)
+            un = np.einsum("ij,ij->i", uo, o_n)
+            vt = vo - vn[:, None] * o_n
+            fo = -o_area[:, None] * (rho0 * c_L * dt_scale * vn[:, None] * o_n + rho0 * c_S * dt_scale * vt
+                                     + (beta * G * un / o_rad)[:, None] * o_n)
+            f[o_nodes] += fo
+        return f, f_wall
+
+    # ---- state
+    state = mat.init_state(n_q)
+    e_ref = np.asarray(state["e"], float).copy()
+    cell_of_q = np.repeat(np.arange(n_c), n_pt)
+    u = np.zeros((n_node, 2))
+    v = np.zeros((n_node, 2))
+    M = ops.M
+    dt_scale = 1.0
+    damping = st.damping
+    cq, cl = st.viscosity
+    use_visc = bool(pb.artificial_viscosity)
+    J0_old = np.ones(n_c)
+    qv_c = np.zeros(n_c)
+    div_v = np.zeros(n_c)
+
+    el = Element(ops)
+
+    def check(m, t):
+        if m <= 0.0 or not math.isfinite(m):
+            bad = ~(el.J > 0) | ~(el.Ftt > 0)
+            badc = ~(el.J0 > 0)
+            c = int(np.argmax(badc)) if badc.any() else int(np.argmax(bad)) // n_pt
+            raise SolverError(f"channel: inverted element at R={ops.cell_R[c]*1e6:.4g} um, "
+                              f"Z={ops.cell_Z[c]*1e6:.4g} um, t={t*1e9:.4g} ns (det F <= 0: the mesh "
+                              f"cannot follow this deformation)")
+
+    def apply_fixed(a_):
+        a_[fix_r, 0] = 0.0
+        a_[fix_z, 1] = 0.0
+        return a_
+
+    # ---- initial state and step
+    t = 0.0
+    sig = np.asarray(state["sigma"], float)
+    el.kinematics(u)
+    f_int = el.force(sig, qv_c).copy()
+    f_ext, f_wall = ext_force(0.0, u, v)
+    a = apply_fixed((f_ext - f_int) / M[:, None])
+    c_q = np.asarray(mat.sound_speed(state), float)
+    h_c = el.size(u)
+    c_c = np.max(c_q.reshape(n_c, n_pt), axis=1)
+    dt = 0.05 * st.cfl * float(np.min(h_c / c_c))
+    t_end = pb.t_end
+    if t_end is None:
+        t_un = law.t_unloaded
+        t_end = (t_un + pb.t_relax) if t_un is not None and math.isfinite(t_un) else 40e-9
+    dt_hist = t_end / st.n_history
+    next_hist = dt_hist
+    hist = {"t": [0.0], "x": [X[wall_nodes].copy()], "p": [p_seg.copy()], "KE": [0.0], "IE": [0.0], "Wp": [0.0],
+            "Wout": [0.0], "Wdamp": [0.0], "Wint": [0.0]}
+    W_p = W_out = W_damp = W_int = 0.0
+    r_max = X[wall_nodes, 0].copy()
+    n_steps = 0
+    timers = {"kinematics": 0.0, "constitutive": 0.0, "forces": 0.0, "other": 0.0}
+    tp = _time.perf_counter
+    setup = tp() - t_wall0
+    v = v + 0.5 * dt * a                                              # v^{1/2}
+    while t < t_end - 1e-30:
+        t0 = tp()
+        n_steps += 1
+        if n_steps > st.max_steps:
+            raise SolverError(f"channel: more than {st.max_steps} steps (t={t*1e9:.3g} ns)")
+        du = dt * v
+        u_new = u + du
+        t_new = t + dt
+        check(el.kinematics(u_new), t_new)
+        Fbar, J0 = el.F, el.J0
+        t1 = tp()
+        timers["kinematics"] += t1 - t0
+        if use_visc:
+            div_v = np.log(J0 / J0_old) / dt
+            rho_c = rho0 / J0
+            qv_c = bulk_viscosity(rho_c, c_c, h_c, div_v, cq, cl)
+            sig = mat.update(state, Fbar, dt, q=qv_c[cell_of_q])
+        else:
+            sig = mat.update(state, Fbar, dt)
+        J0_old = J0.copy()
+        t2 = tp()
+        timers["constitutive"] += t2 - t1
+        f_int_new = el.force(sig, qv_c).copy()
+        f_ext_new, f_wall_new = ext_force(t_new, u_new, v)
+        t3 = tp()
+        timers["forces"] += t3 - t2
+        a_new = (f_ext_new - f_int_new) / M[:, None]
+        if damping:
+            a_new -= damping * v
+        apply_fixed(a_new)
+        W_p += 0.5 * float(np.sum((f_wall + f_wall_new) * du))
+        W_int += 0.5 * float(np.sum((f_int + f_int_new) * du))
+        W_out -= 0.5 * float(np.sum(((f_ext - f_wall) + (f_ext_new - f_wall_new)) * du))
+        if damping:
+            W_damp += damping * float(np.sum(M[:, None] * v * du))
+        u, f_int, f_ext, f_wall, a, t = u_new, f_int_new, f_ext_new, f_wall_new, a_new, t_new
+        # next step (wave speed every step in the shock stage, then every sound_every steps + 5 %)
+        if t < st.t_shock or n_steps % st.sound_every == 0:
+            c_q = np.asarray(mat.sound_speed(state), float)
+            c_c = np.max(c_q.reshape(n_c, n_pt), axis=1)
+            if t >= st.t_shock:
+                c_c = c_c * 1.05
+        h_c = el.size(u)
+        sp = signal_speed(c_c, h_c, div_v, cq, cl) if use_visc else c_c
+        dt_new = st.cfl * float(np.min(h_c / sp))
+        law.stiffness(r_of_seg(X + u), k_seg)
+        if np.any(k_seg > 0):
+            # the piston's stiffness on a wall node: k 2πr × (its wall length), against its mass
+            xs = X + u
+            L = np.linalg.norm(xs[seg[:, 1]] - xs[seg[:, 0]], axis=1)
+            kk = k_seg * 2.0 * math.pi * r_of_seg(xs) * 0.5 * L
+            kp = np.bincount(seg[:, 0], weights=kk, minlength=n_node) + np.bincount(seg[:, 1], weights=kk,
+                                                                                    minlength=n_node)
+            m_ = kp > 0
+            dt_new = min(dt_new, st.cfl * 2.0 / math.sqrt(float(np.max(kp[m_] / M[m_]))))
+        dt_new = min(dt_new, 1.1 * dt, t_end - t if t_end - t > 1e-18 else dt)
+        v_int = v + 0.5 * dt * a
+        v = v + 0.5 * (dt + dt_new) * a
+        dt = dt_new
+        xw = X[wall_nodes] + u[wall_nodes]
+        np.maximum(r_max, xw[:, 0], out=r_max)
+        if t >= next_hist or t >= t_end - 1e-30:
+            next_hist += dt_hist
+            KE = 0.5 * float(np.sum(M[:, None] * v_int ** 2))
+            IE = float(np.dot(ops.W * rho0, np.asarray(state["e"]) - e_ref))
+            if not math.isfinite(KE + IE + float(xw.sum())):
+                raise SolverError(f"channel: non-finite state at t={t*1e9:.4g} ns")
+            hist["t"].append(t); hist["x"].append(xw.copy()); hist["p"].append(p_seg.copy())
+            hist["KE"].append(KE); hist["IE"].append(IE); hist["Wp"].append(W_p); hist["Wout"].append(W_out)
+            hist["Wdamp"].append(W_damp); hist["Wint"].append(W_int)
+        timers["other"] += tp() - t3
+    h = {k: np.asarray(val) for k, val in hist.items()}
+    z = np.zeros_like(h["t"])
+    energy = energy_balance(piston_work=h["Wp"], kinetic=h["KE"], internal=h["IE"], boundary_outflow=h["Wout"],
+                            damping=h["Wdamp"], stress_work=h["Wint"], remap=z)
+    timers["setup"] = setup
+    info = {"n_steps": n_steps, "n_cells": n_c, "n_nodes": n_node, "n_points": n_q, "n_wall_segments": n_seg,
+            "ranks": comm.size, "wall_time_s": _time.perf_counter() - t_wall0, "timers_s": timers,
+            "t_end": t_end, "h_wall": h_wall, "piston": law.describe(),
+            "geometry": "sphere" if sphere else "channel",
+            "validity": ["no rezoning: the step shrinks with the wall cells' hoop stretch",
+                         "the cavity pressure of each wall segment is the slice's piston law at its depth "
+                         "(no quasi-1D gas column along z, no vented mass)",
+                         "one MPI rank"]}
+    return ChannelResult(t=h["t"], X_wall=X[wall_nodes].copy(), x_wall=h["x"], p_wall=h["p"], energy=energy,
+                         r_max=r_max, info=info)

@@ -1,0 +1,151 @@
+r"""Compiled per-step kernels of the (r, z) channel (numba): the gas piston on every wall segment.
+
+``column_pressure(PP, t, r, out)`` evaluates, for each wall segment k, the compiled gas-piston law
+``continuum.solid._piston_kernel.piston_pressure(PP[k], t, r[k])`` — the twin of
+:class:`continuum.solid.piston.GasPiston` (equations and numbers there): each segment of the wall
+is one depth of the piston contract, with its own ξ(z), initial radius, unloading delay and
+liquid-stop state (row k of ``PP`` = ``GasPiston.as_array()`` of that depth, updated in place).
+``column_stiffness`` is ``piston_stiffness`` per segment (the explicit step's bound on the wall
+nodes). Tested equal to the Python law, segment by segment (``tests/test_channel_solid.py``).
+No material number is set here.
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from continuum.solid._piston_kernel import piston_pressure, piston_stiffness
+
+
+@njit(cache=True)
+def column_pressure(PP, t, r, out):
+    for k in range(PP.shape[0]):
+        out[k] = piston_pressure(PP[k], t, r[k])
+    return out
+
+
+@njit(cache=True)
+def column_stiffness(PP, r, out):
+    for k in range(PP.shape[0]):
+        out[k] = piston_stiffness(PP[k], r[k])
+    return out
+
+
+# ---------------------------------------------------------------- the element (F-bar Q1, 2×2 Gauss)
+# The strain–displacement operators D_R, D_Z, N of ``continuum.solid.channel.MeridianOperators``
+# share one CSR pattern (ip, ix) per point set (Gauss points / centres); their values dR, dZ, dN
+# are the assembled DOLFINx forms. These kernels apply them (and their transposes) in one pass;
+# ``continuum.solid.channel`` keeps the scipy/numpy expressions as the reference they are tested
+# against (``tests/test_channel_solid.py``).
+
+
+@njit(cache=True)
+def grad5(ip, ix, dR, dZ, dN, W, ur, uz, Frr, Frz, Fzr, Fzz, Ftt):
+    """F components at the points: 1 + D_R u_r / W, D_Z u_r / W, D_R u_z / W, 1 + D_Z u_z / W, 1 + N u_r / W."""
+    for q in range(ip.shape[0] - 1):
+        a = 0.0
+        b = 0.0
+        c = 0.0
+        d = 0.0
+        e = 0.0
+        for k in range(ip[q], ip[q + 1]):
+            j = ix[k]
+            a += dR[k] * ur[j]
+            b += dZ[k] * ur[j]
+            c += dR[k] * uz[j]
+            d += dZ[k] * uz[j]
+            e += dN[k] * ur[j]
+        w = W[q]
+        Frr[q] = 1.0 + a / w
+        Frz[q] = b / w
+        Fzr[q] = c / w
+        Fzz[q] = 1.0 + d / w
+        Ftt[q] = 1.0 + e / w
+
+
+@njit(cache=True)
+def fbar(n_pt, W, V, Frr, Frz, Fzr, Fzz, Ftt, J, J0, F):
+    """J at the points, the cell's mean dilatation J0 = Σ W J / V (V = Σ W: exact volume ratio of
+    the cell, 2×2 Gauss integrates r det ∂x/∂ξ exactly), F̄ = (J0/J)^{1/3} F into F (n_q, 3, 3);
+    returns min(J, F_θθ) (<= 0: inverted, F̄ not set)."""
+    m = 1e300
+    J0[:] = 0.0
+    for q in range(J.shape[0]):
+        J[q] = (Frr[q] * Fzz[q] - Frz[q] * Fzr[q]) * Ftt[q]
+        m = min(m, J[q], Ftt[q])
+        J0[q // n_pt] += W[q] * J[q]
+    if m <= 0.0:
+        return m
+    for c in range(J0.shape[0]):
+        J0[c] /= V[c]
+    for q in range(J.shape[0]):
+        al = (J0[q // n_pt] / J[q]) ** (1.0 / 3.0)
+        F[q, 0, 0] = al * Frr[q]
+        F[q, 0, 1] = al * Frz[q]
+        F[q, 1, 0] = al * Fzr[q]
+        F[q, 1, 1] = al * Fzz[q]
+        F[q, 2, 2] = al * Ftt[q]
+    return m
+
+
+@njit(cache=True)
+def internal_force(n_pt, ip, ix, dR, dZ, dN, W, V, Frr, Frz, Fzr, Fzz, Ftt, J, J0, sig, qc, S, f):
+    """Nodal internal forces f (n_node, 2) of the mean-dilatation F-bar element, at the Gauss points:
+    P = dev τ F^{-T} + (S_c J / (V_c J0_c)) F^{-T},  S_c = (1/3) Σ_c W tr τ,  τ = J0 (σ − q I)
+    (module docstring of ``continuum.solid.channel``). ``S`` (n_cells,) is scratch."""
+    f[:, :] = 0.0
+    S[:] = 0.0
+    for q in range(Frr.shape[0]):
+        c = q // n_pt
+        S[c] += W[q] * J0[c] * ((sig[q, 0, 0] + sig[q, 1, 1] + sig[q, 2, 2]) / 3.0 - qc[c])
+    for q in range(Frr.shape[0]):
+        c = q // n_pt
+        j0 = J0[c]
+        qq = qc[c]
+        t_rr = j0 * (sig[q, 0, 0] - qq)
+        t_zz = j0 * (sig[q, 1, 1] - qq)
+        t_tt = j0 * (sig[q, 2, 2] - qq)
+        t_rz = j0 * 0.5 * (sig[q, 0, 1] + sig[q, 1, 0])
+        tr3 = (t_rr + t_zz + t_tt) / 3.0
+        pv = S[c] * J[q] / (V[c] * j0)
+        a_rr = t_rr - tr3 + pv
+        a_zz = t_zz - tr3 + pv
+        a_tt = t_tt - tr3 + pv
+        d2 = Frr[q] * Fzz[q] - Frz[q] * Fzr[q]
+        i_rr = Fzz[q] / d2
+        i_rz = -Frz[q] / d2
+        i_zr = -Fzr[q] / d2
+        i_zz = Frr[q] / d2
+        P_rr = a_rr * i_rr + t_rz * i_rz
+        P_rz = a_rr * i_zr + t_rz * i_zz
+        P_zr = t_rz * i_rr + a_zz * i_rz
+        P_zz = t_rz * i_zr + a_zz * i_zz
+        P_tt = a_tt / Ftt[q]
+        for k in range(ip[q], ip[q + 1]):
+            j = ix[k]
+            f[j, 0] += dR[k] * P_rr + dZ[k] * P_rz + dN[k] * P_tt
+            f[j, 1] += dR[k] * P_zr + dZ[k] * P_zz
+
+
+@njit(cache=True)
+def cell_size(X, u, cells, h):
+    """Per cell: min(the two medians, √2 A / longest diagonal) of the current quad (tensor-product
+    vertex order 0 (0,0), 1 (1,0), 2 (0,1), 3 (1,1)); the length of the explicit step and of the
+    artificial viscosity."""
+    for c in range(cells.shape[0]):
+        x0r = X[cells[c, 0], 0] + u[cells[c, 0], 0]
+        x0z = X[cells[c, 0], 1] + u[cells[c, 0], 1]
+        x1r = X[cells[c, 1], 0] + u[cells[c, 1], 0]
+        x1z = X[cells[c, 1], 1] + u[cells[c, 1], 1]
+        x2r = X[cells[c, 2], 0] + u[cells[c, 2], 0]
+        x2z = X[cells[c, 2], 1] + u[cells[c, 2], 1]
+        x3r = X[cells[c, 3], 0] + u[cells[c, 3], 0]
+        x3z = X[cells[c, 3], 1] + u[cells[c, 3], 1]
+        m1 = math.hypot(0.5 * (x0r + x2r - x1r - x3r), 0.5 * (x0z + x2z - x1z - x3z))
+        m2 = math.hypot(0.5 * (x0r + x1r - x2r - x3r), 0.5 * (x0z + x1z - x2z - x3z))
+        d1 = math.hypot(x3r - x0r, x3z - x0z)
+        d2 = math.hypot(x2r - x1r, x2z - x1z)
+        A = 0.5 * abs((x3r - x0r) * (x2z - x1z) - (x3z - x0z) * (x2r - x1r))
+        h[c] = min(min(m1, m2), math.sqrt(2.0) * A / max(d1, d2))
+    return h
