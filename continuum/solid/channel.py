@@ -58,10 +58,15 @@ x = X + u(X, t), u = (u_r, u_z); axisymmetric, no swirl):
   (+ damping); the mechanical form W_p = KE + W_int + W_out + W_damp with the trapezoidal stress
   work W_int.
 
+* The hot channel's gas (``ChannelProblem.gas_column``): the quasi-1D gas column along z, open to
+  vacuum at the mouth (``continuum.solid.channel_gas``), drives every wall segment (its pressure
+  + the segment's liquid stop of the piston contract) instead of the calibrated unloading delay;
+  the vented mass and energy are reported.
+
 Not (yet) in this model, stated in every result's ``info["validity"]``: rezoning of the thinning
-wall cells (the step shrinks with the wall's hoop stretch), the quasi-1D gas column along z (the
-piston of each segment is the slice's law at its depth), the slow stage, MPI decomposition
-(the run is on one rank; ``comm`` must have size 1).
+wall cells (the step shrinks with the wall's hoop stretch; the Lagrangian cells at the
+wall–surface corner invert under the ξ2 piston within tens of ps), the slow stage, MPI
+decomposition (the run is on one rank; ``comm`` must have size 1).
 
 No material number is set here: they are the material model's (``continuum/data/<material>.toml``)
 and the piston law's (``continuum.solid.piston``).
@@ -85,9 +90,9 @@ OUTER_BCS = ("dashpot", "free", "fixed")
 SURFACE_BCS = ("free", "roller")
 
 
-def _check_length(owner, name, v, allowed="a positive finite length"):
+def _check_length(quantity, v, allowed="a positive finite length"):
     if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-        raise InputError(f"{owner}.{name}", v, allowed)
+        raise InputError(quantity, v, allowed)
 
 
 @dataclass(kw_only=True)
@@ -103,22 +108,29 @@ class ChannelProblem(SolidProblem):
     xi: object = 0.0                     # J/m3 on the axis: number or callable ξ(z)
     outer_bc: str = "dashpot"
     surface_bc: str = "free"
+    gas_column: bool = False             # the quasi-1D gas column along z (continuum.solid.channel_gas) drives the
+                                         # wall instead of the per-depth unloading law (needs PistonParams)
     depth0: float = 0.0                  # m, depth of the mesh's top z = 0 (0: the free surface; > 0: a strip
                                          # of the channel at that depth, for the piston's ξ(z) and delay)
 
     def __post_init__(self):
         super().__post_init__()
-        _check_length("ChannelProblem", "z_max", self.z_max)
+        _check_length("ChannelProblem.z_max", self.z_max)
         if not (isinstance(self.depth0, (int, float)) and math.isfinite(self.depth0) and self.depth0 >= 0):
             raise InputError("ChannelProblem.depth0", self.depth0, "a depth >= 0")
-        _check_length("ChannelProblem", "r_out", self.r_out)
+        _check_length("ChannelProblem.r_out", self.r_out)
         if not (callable(self.r_wall) or isinstance(self.r_wall, (int, float))):
             raise InputError("ChannelProblem.r_wall", self.r_wall, "a wall radius (m) or a callable r_w(z)")
         if not callable(self.r_wall):
-            _check_length("ChannelProblem", "r_wall", self.r_wall, "a positive initial cavity radius")
+            _check_length("ChannelProblem.r_wall", self.r_wall, "a positive initial cavity radius")
             if not self.r_out > 1.5 * self.r_wall:
                 raise InputError("ChannelProblem.r_out", self.r_out,
                                  f"an outer radius > 1.5 x the cavity radius ({self.r_wall:.3g} m)")
+        if self.gas_column and not isinstance(self.piston, PistonParams):
+            raise InputError("ChannelProblem.gas_column", True, "the gas column needs the gas piston (PistonParams)")
+        if self.gas_column and self.piston.p_residual > 0:
+            raise InputError("ChannelProblem.gas_column", True,
+                             "a gas column with PistonParams.p_residual = 0 (the column has no residual floor)")
         if self.outer_bc not in OUTER_BCS:
             raise InputError("ChannelProblem.outer_bc", self.outer_bc, "one of " + ", ".join(OUTER_BCS))
         if self.surface_bc not in SURFACE_BCS:
@@ -138,8 +150,8 @@ class SphereProblem(SolidProblem):
 
     def __post_init__(self):
         super().__post_init__()
-        _check_length("SphereProblem", "a", self.a)
-        _check_length("SphereProblem", "b", self.b)
+        _check_length("SphereProblem.a", self.a)
+        _check_length("SphereProblem.b", self.b)
         if not self.b > 1.5 * self.a:
             raise InputError("SphereProblem.b", self.b, f"an outer radius > 1.5 x a ({self.a:.3g} m)")
         if self.outer_bc not in OUTER_BCS:
@@ -158,8 +170,8 @@ class ChannelSettings(SolverSettings):
     def __post_init__(self):
         super().__post_init__()
         if self.h_surf is not None:
-            _check_length("ChannelSettings", "h_surf", self.h_surf)
-        _check_length("ChannelSettings", "h_zmax", self.h_zmax)
+            _check_length("ChannelSettings.h_surf", self.h_surf)
+        _check_length("ChannelSettings.h_zmax", self.h_zmax)
         if not (isinstance(self.n_theta, int) and self.n_theta >= 2):
             raise InputError("ChannelSettings.n_theta", self.n_theta, "an integer >= 2")
 
@@ -422,7 +434,7 @@ class UniformPressure:
         self.law, self.n_seg = law, n_seg
         self.t_unloaded = getattr(law, "t_unloaded", None)
 
-    def pressure(self, t, r_seg, out):
+    def pressure(self, t, r_seg, out, r_face=None):
         out[:] = self.law(t, float(r_seg[0]) if len(r_seg) else 0.0)
         return out
 
@@ -446,7 +458,7 @@ class SegmentPistons:
         self.PP = np.ascontiguousarray(np.stack([g.as_array() for g in self.laws]))
         self.t_unloaded = max(g.t_unloaded for g in self.laws)
 
-    def pressure(self, t, r_seg, out):
+    def pressure(self, t, r_seg, out, r_face=None):
         from continuum.solid.channel_kernel import column_pressure
         return column_pressure(self.PP, float(t), r_seg, out)
 
@@ -459,6 +471,59 @@ class SegmentPistons:
         return {"kind": "gas piston per wall segment", "n_segments": len(self.laws),
                 "dP_Pa_surface": self.laws[0].dP, "dP_Pa_bottom": self.laws[-1].dP,
                 "t_delay_s_bottom": self.laws[-1].t_d, "gamma": d["gamma"], "tau": d["tau"]}
+
+
+class ColumnPistons:
+    """The gas column (``continuum.solid.channel_gas.GasColumn``) on the wall segments: its cell
+    pressures drive the wall, plus each segment's liquid stop of the piston contract (the compiled
+    law of ``SegmentPistons`` with the gas part removed, ΔP = 0). The column is advanced to each
+    time the solid asks for, with the wall's current areas (cells: π r_seg², faces: π r_node²)."""
+
+    def __init__(self, seg_law: SegmentPistons, dz, open_mouth: bool):
+        from continuum.solid._piston_kernel import P_DP, P_PRES
+        from continuum.solid.channel_gas import GasColumn
+        laws = seg_law.laws
+        self.seg = seg_law
+        self.PP_liq = seg_law.PP.copy()
+        self.PP_liq[:, P_DP] = 0.0
+        self.PP_liq[:, P_PRES] = 0.0
+        A0 = np.array([g.A0 for g in laws])
+        p0 = np.array([g.dP for g in laws])
+        self.col = GasColumn(dz, A0, p0, laws[0].p.rho0, laws[0].p.gamma, open_mouth)
+        self.t = 0.0
+        self.Af = None
+        self.t_unloaded = None                       # the column says when (no delay law)
+        self._liq = np.zeros(len(laws))
+
+    def pressure(self, t, r_seg, out, r_face=None):
+        from continuum.solid.channel_kernel import column_pressure
+        A = math.pi * r_seg * r_seg
+        Af = math.pi * r_face * r_face
+        if self.Af is None:
+            self.Af = Af
+        if t > self.t:
+            self.col.advance(A, self.Af, Af, t - self.t)
+            self.t = t
+        self.Af = Af
+        column_pressure(self.PP_liq, float(t), r_seg, self._liq)
+        out[:] = self.col.p + self._liq
+        return out
+
+    def stiffness(self, r_seg, out):
+        from continuum.solid.channel_kernel import column_stiffness
+        # the adiabatic gas's |dp/dr| = 2γ p / r per segment, plus the liquid stop's
+        column_stiffness(self.PP_liq, r_seg, out)
+        out += 2.0 * self.col.gamma * self.col.p / r_seg
+        return out
+
+    def describe(self):
+        d = self.seg.describe()
+        d.update({"kind": "quasi-1D gas column along z (open mouth)" if self.col.open_mouth else
+                  "quasi-1D gas column along z (closed)", "vented_mass_kg": float(self.col.vented[0]),
+                  "vented_energy_J": float(self.col.vented[1]), "gas_mass0_kg": self.col.mass0,
+                  "gas_energy0_J": self.col.energy0, "gas_energy_J": self.col.energy(),
+                  "gas_substeps": int(self.col.n_sub)})
+        return d
 
 
 def _build_mesh(pb, st: ChannelSettings, comm):
@@ -528,6 +593,9 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
         z_seg = pb.depth0 + Xm[:, 1]
         xi = pb.xi(z_seg) if callable(pb.xi) else np.full(n_seg, float(pb.xi))
         law = SegmentPistons(pb.piston, np.broadcast_to(xi, (n_seg,)), Xm[:, 0], z_seg, rho0)
+        if pb.gas_column:
+            dz = np.abs(X[seg[:, 1], 1] - X[seg[:, 0], 1])
+            law = ColumnPistons(law, dz, open_mouth=pb.surface_bc == "free")
     else:
         law = UniformPressure(pb.piston, n_seg)
     p_seg = np.zeros(n_seg)
@@ -539,7 +607,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
     def ext_force(t, u, v):
         """External nodal forces (follower pressure on the wall, outer dashpot + exterior stiffness)."""
         xc = X + u
-        law.pressure(t, r_of_seg(xc), p_seg)
+        law.pressure(t, r_of_seg(xc), p_seg, xc[wall_nodes, 0])
         f = np.zeros((n_node, 2))
         xa, xb = xc[seg[:, 0]], xc[seg[:, 1]]
         tv = xb - xa
@@ -698,8 +766,11 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
             "t_end": t_end, "h_wall": h_wall, "piston": law.describe(),
             "geometry": "sphere" if sphere else "channel",
             "validity": ["no rezoning: the step shrinks with the wall cells' hoop stretch",
-                         "the cavity pressure of each wall segment is the slice's piston law at its depth "
-                         "(no quasi-1D gas column along z, no vented mass)",
+                         ("the cavity pressure is the quasi-1D gas column's (first-order Godunov), "
+                          "the gas grid does not follow the wall's axial displacement")
+                         if isinstance(law, ColumnPistons) else
+                         ("the cavity pressure of each wall segment is the slice's piston law at its depth "
+                          "(calibrated unloading delay; no gas column, no vented mass)"),
                          "one MPI rank"]}
     return ChannelResult(t=h["t"], X_wall=X[wall_nodes].copy(), x_wall=h["x"], p_wall=h["p"], energy=energy,
                          r_max=r_max, info=info)
