@@ -130,3 +130,28 @@ def test_inverted_wall_element_stops_with_a_physical_message(lif):
                         z_max=0.5e-6, surface_bc="roller", t_end=5e-9, artificial_viscosity=False)
     with pytest.raises(SolverError, match=r"inverted element at R=.* um, Z=.* um, t=.* ns"):
         run_channel(pb, ChannelSettings(n_wall=2, h_surf=0.25e-6, grading_z=1.0, h_max=0.5e-6))
+
+
+def test_viscosity_length_is_the_cell_length_along_the_compression():
+    """On a cell of radial length Δr and axial length Δz, a compression along r gives the shock
+    viscosity the length Δr, one along z the length Δz (Wilkins: the element's length along the
+    wave). With the smaller side instead (the first version), the strip's far-field cells
+    (1 µm × 28 nm) had a 36× too small viscosity and the hydrodynamic 390 µm strip left the depth
+    slice by 1.9 %; with this length it follows it to 0.015 %."""
+    from meshes.channel import channel_nodes, meridian_mesh
+    nodes = channel_nodes(0.3e-6, 5e-6, 4e-6, 0.1e-6, 0.2e-6, 1.2, 1.2, 1e-6, 1e-6)   # straight wall: rectangles
+    el = Element(MeridianOperators(meridian_mesh(MPI.COMM_SELF, nodes), 2638.0))
+    X = el.ops.X
+    cells = el.ops.cells
+    dr = np.ptp(X[cells, 0], axis=1)
+    dz = np.ptp(X[cells, 1], axis=1)
+    u = np.zeros_like(X)
+    v = np.zeros_like(X)
+    v[:, 0] = -1e3 * X[:, 0]                                   # radial compression
+    h_r = el.visc_length(u, v).copy()
+    v[:, 0] = 0.0
+    v[:, 1] = -1e3 * X[:, 1]                                   # axial compression
+    h_z = el.visc_length(u, v).copy()
+    assert np.allclose(h_r, dr, rtol=1e-12)
+    assert np.allclose(h_z, dz, rtol=1e-12)
+    assert np.max(dr / dz) > 3 and np.min(dr / dz) < 0.6        # elongated both ways: a real test

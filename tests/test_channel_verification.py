@@ -134,3 +134,51 @@ def test_strip_reproduces_slice_elastic(elastic):
         uc = np.interp(sl.t, ch.t, ch.r_wall[:, j] - a)
         assert np.max(np.abs(uc - us)) / np.max(np.abs(us)) < 1e-3
     assert ch.energy["balance_error"] < 1e-4
+
+
+def _strip_vs_slice_390(t_end, n_wall=8):
+    """The z-invariant strip of the channel at 390 µm under ξ2 and the depth slice there: the same
+    material (the LiF model the slice tests use: J2, damage, melting), the same gas piston
+    (per-depth law with the unloading delay), the same radial mesh, shock viscosity on, rezoning
+    off in both (the channel has none)."""
+    from lif_testdata import lif_model_data
+    from coupling.beam import Beam
+    from continuum.solid.piston import piston_params
+    mat = lif_model_data()
+    beam = Beam(pulse_energy=81e-6, fwhm=0.41e-6, photon_energy_eV=9000.0, m2=3.0, formula="LiF",
+                density=2638.0, attenuation_length=475e-6)
+    z = 390e-6
+    rb, xi = float(beam.r_beam(z)), float(beam.xi_axis(z))
+    pp = piston_params(mat)
+    kw = dict(n_wall=n_wall, grading=1.06, h_max=1e-6, rezone=False, n_history=400)
+    sl = run_slice(SliceProblem(material=solid_material(mat), piston=pp, r_wall0=rb, xi=xi, depth=z, r_out=40e-6,
+                                t_end=t_end), SolverSettings(**kw))
+    hz = rb / n_wall
+    ch = run_channel(ChannelProblem(material=solid_material(mat), piston=pp, r_wall=rb, xi=xi, depth0=z, z_max=hz,
+                                    r_out=40e-6, surface_bc="roller", t_end=t_end),
+                     ChannelSettings(**kw, h_surf=0.999 * hz, grading_z=1.0))
+    return sl, ch
+
+
+def test_strip_reproduces_slice_390um_first_3ns():
+    """ξ2 at 390 µm, the real material and gas piston, through the shock and the 8-fold expansion
+    (3 ns): the strip's wall radius follows the slice's to 0.1 % of r_max (measured 0.02 % at 10 ns,
+    see the slow test)."""
+    sl, ch = _strip_vs_slice_390(3e-9)
+    rc = np.interp(sl.t, ch.t, ch.r_wall[:, 0])
+    assert np.max(np.abs(rc - sl.r_wall)) / sl.r_max < 1e-3
+    assert ch.r_max[0] > 7 * ch.X_wall[0, 0]
+    assert ch.energy["balance_error"] < 0.01
+
+
+@pytest.mark.slow
+def test_strip_reproduces_slice_390um_through_the_unloading():
+    """As above to 10 ns (the unloading starts at 6.5 ns at 390 µm): r(t) within 1 % of r_max — the
+    issue's bound (measured 0.019 %, r_final 2.00476 vs 2.00480 µm, energy balance 0.20 % vs the
+    slice's 0.21 %; before the viscosity took the cell's length along the compression it was
+    1.06 %)."""
+    sl, ch = _strip_vs_slice_390(10e-9)
+    rc = np.interp(sl.t, ch.t, ch.r_wall[:, 0])
+    assert np.max(np.abs(rc - sl.r_wall)) / sl.r_max < 0.01
+    assert abs(ch.r_final[0] / sl.r_wall[-1] - 1) < 0.01
+    assert ch.energy["balance_error"] < 0.01

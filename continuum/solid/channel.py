@@ -289,6 +289,7 @@ class Element:
         self.S = np.empty(n_c)
         self.f = np.zeros((ops.X.shape[0], 2))
         self.h = np.empty(n_c)
+        self.hv = np.empty(n_c)
         self.cells = np.ascontiguousarray(ops.cells, dtype=np.int64)
 
     @property
@@ -310,6 +311,10 @@ class Element:
         ck.internal_force(self.n_pt, *self.P, self.V, *self.Fq, self.J, self.J0,
                           np.ascontiguousarray(sig, dtype=float), qc, self.S, self.f)
         return self.f
+
+    def visc_length(self, u, v):
+        from continuum.solid import channel_kernel as ck
+        return ck.visc_length(self.ops.X, np.ascontiguousarray(u), np.ascontiguousarray(v), self.cells, self.hv)
 
     def size(self, u):
         from continuum.solid import channel_kernel as ck
@@ -695,12 +700,14 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
         t_new = t + dt
         check(el.kinematics(u_new), t_new)
         Fbar, J0 = el.F, el.J0
+        h_c = el.size(u_new)           # current cell sizes (the next step)
         t1 = tp()
         timers["kinematics"] += t1 - t0
         if use_visc:
             div_v = np.log(J0 / J0_old) / dt
             rho_c = rho0 / J0
-            qv_c = bulk_viscosity(rho_c, c_c, h_c, div_v, cq, cl)
+            h_v = el.visc_length(u_new, v)   # the cell's length along its compression
+            qv_c = bulk_viscosity(rho_c, c_c, h_v, div_v, cq, cl)
             sig = mat.update(state, Fbar, dt, q=qv_c[cell_of_q])
         else:
             sig = mat.update(state, Fbar, dt)
@@ -727,8 +734,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
             c_c = np.max(c_q.reshape(n_c, n_pt), axis=1)
             if t >= st.t_shock:
                 c_c = c_c * 1.05
-        h_c = el.size(u)
-        sp = signal_speed(c_c, h_c, div_v, cq, cl) if use_visc else c_c
+        sp = signal_speed(c_c, h_v, div_v, cq, cl) if use_visc else c_c
         dt_new = st.cfl * float(np.min(h_c / sp))
         law.stiffness(r_of_seg(X + u), k_seg)
         if np.any(k_seg > 0):

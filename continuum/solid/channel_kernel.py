@@ -149,3 +149,41 @@ def cell_size(X, u, cells, h):
         A = 0.5 * abs((x3r - x0r) * (x2z - x1z) - (x3z - x0z) * (x2r - x1r))
         h[c] = min(min(m1, m2), math.sqrt(2.0) * A / max(d1, d2))
     return h
+
+
+@njit(cache=True)
+def visc_length(X, u, v, cells, h):
+    """Per cell: the thickness of the current quad along the direction n of its most compressive
+    in-plane strain rate (D = sym ∇v at the centre; n the eigenvector of D's smallest eigenvalue):
+    A / (|m1·n⊥| + |m2·n⊥|), m1, m2 the medians (the centre's Jacobian columns), A = |m1 × m2|.
+    It is the length the artificial viscosity spreads a shock over (Wilkins 1999: the element's
+    length along the wave): for a rectangle and a wave along one side, that side's length."""
+    for c in range(cells.shape[0]):
+        i0, i1, i2, i3 = cells[c, 0], cells[c, 1], cells[c, 2], cells[c, 3]
+        ar = 0.5 * (X[i1, 0] + u[i1, 0] - X[i0, 0] - u[i0, 0] + X[i3, 0] + u[i3, 0] - X[i2, 0] - u[i2, 0])
+        az = 0.5 * (X[i1, 1] + u[i1, 1] - X[i0, 1] - u[i0, 1] + X[i3, 1] + u[i3, 1] - X[i2, 1] - u[i2, 1])
+        br = 0.5 * (X[i2, 0] + u[i2, 0] - X[i0, 0] - u[i0, 0] + X[i3, 0] + u[i3, 0] - X[i1, 0] - u[i1, 0])
+        bz = 0.5 * (X[i2, 1] + u[i2, 1] - X[i0, 1] - u[i0, 1] + X[i3, 1] + u[i3, 1] - X[i1, 1] - u[i1, 1])
+        var = 0.5 * (v[i1, 0] - v[i0, 0] + v[i3, 0] - v[i2, 0])
+        vaz = 0.5 * (v[i1, 1] - v[i0, 1] + v[i3, 1] - v[i2, 1])
+        vbr = 0.5 * (v[i2, 0] - v[i0, 0] + v[i3, 0] - v[i1, 0])
+        vbz = 0.5 * (v[i2, 1] - v[i0, 1] + v[i3, 1] - v[i1, 1])
+        det = ar * bz - br * az
+        A = abs(det)
+        # ∇v = [dv/dξ dv/dη] [dx/dξ dx/dη]^{-1}
+        i_rr = bz / det
+        i_rz = -br / det
+        i_zr = -az / det
+        i_zz = ar / det
+        L_rr = var * i_rr + vbr * i_zr
+        L_rz = var * i_rz + vbr * i_zz
+        L_zr = vaz * i_rr + vbz * i_zr
+        L_zz = vaz * i_rz + vbz * i_zz
+        d_rr, d_zz, d_rz = L_rr, L_zz, 0.5 * (L_rz + L_zr)
+        # eigenvector of the smallest eigenvalue of [[d_rr, d_rz], [d_rz, d_zz]]
+        th = 0.5 * math.atan2(2.0 * d_rz, d_rr - d_zz)        # direction of the largest eigenvalue
+        nr, nz = -math.sin(th), math.cos(th)                   # perpendicular: the smallest
+        pr, pz = -nz, nr                                       # n⊥
+        w = abs(ar * pr + az * pz) + abs(br * pr + bz * pz)
+        h[c] = A / w if w > 0.0 else math.sqrt(A)
+    return h
