@@ -186,6 +186,9 @@ class ChannelResult:
     r_max: np.ndarray                    # (n_wall,) largest wall radius reached per wall node
     info: dict = field(default_factory=dict)
     fields: list = field(default_factory=list)
+    X_nodes: np.ndarray | None = None    # (n_node, 2) reference positions of all nodes
+    u_end: np.ndarray | None = None      # (n_node, 2) their displacement at the end
+    cells: np.ndarray | None = None      # (n_cells, 4) node indices (tensor-product order)
 
     @property
     def depth(self) -> np.ndarray:
@@ -779,4 +782,4 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
                           "(calibrated unloading delay; no gas column, no vented mass)"),
                          "one MPI rank"]}
     return ChannelResult(t=h["t"], X_wall=X[wall_nodes].copy(), x_wall=h["x"], p_wall=h["p"], energy=energy,
-                         r_max=r_max, info=info)
+                         r_max=r_max, info=info, X_nodes=X.copy(), u_end=u.copy(), cells=ops.cells.copy())
