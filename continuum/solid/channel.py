@@ -90,6 +90,10 @@ OUTER_BCS = ("dashpot", "free", "fixed")
 SURFACE_BCS = ("free", "roller")
 
 
+def _length_ok(v) -> bool:
+    return isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+
+
 def _check_length(quantity, v, allowed="a positive finite length"):
     if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
         raise InputError(quantity, v, allowed)
@@ -115,10 +119,12 @@ class ChannelProblem(SolidProblem):
 
     def __post_init__(self):
         super().__post_init__()
-        _check_length("ChannelProblem.z_max", self.z_max)
+        if not _length_ok(self.z_max):
+            raise InputError("ChannelProblem.z_max", self.z_max, "a positive finite depth of the domain")
         if not (isinstance(self.depth0, (int, float)) and math.isfinite(self.depth0) and self.depth0 >= 0):
             raise InputError("ChannelProblem.depth0", self.depth0, "a depth >= 0")
-        _check_length("ChannelProblem.r_out", self.r_out)
+        if not _length_ok(self.r_out):
+            raise InputError("ChannelProblem.r_out", self.r_out, "a positive finite outer radius")
         if not (callable(self.r_wall) or isinstance(self.r_wall, (int, float))):
             raise InputError("ChannelProblem.r_wall", self.r_wall, "a wall radius (m) or a callable r_w(z)")
         if not callable(self.r_wall):
