@@ -63,10 +63,17 @@ x = X + u(X, t), u = (u_r, u_z); axisymmetric, no swirl):
   + the segment's liquid stop of the piston contract) instead of the calibrated unloading delay;
   the vented mass and energy are reported.
 
-Not (yet) in this model, stated in every result's ``info["validity"]``: rezoning of the thinning
-wall cells (the step shrinks with the wall's hoop stretch; the Lagrangian cells at the
-wall–surface corner invert under the ξ2 piston within tens of ps), the slow stage, MPI
-decomposition (the run is on one rank; ``comm`` must have size 1).
+* MPI: DOLFINx distributes the mesh over ``comm`` (no ghost cells); every nodal sum (mass,
+  forces, fixity flags, the piston's stiffness) is completed on the owner and copied to the ghosts
+  by the dof index map (reverse + forward scatter), so every rank advances its local dofs with
+  the same numbers; the wall (segments, nodes) and the gas column are gathered on every rank;
+  the step and the energies are all-reduced; an inverted element stops every rank with one
+  message. 1 and 2 ranks agree to round-off (``tests/test_channel_mpi.py``).
+
+Not (yet) in this model, stated in every result's ``info["validity"]`` where it applies:
+rezoning of the thinning wall cells (the step shrinks with the wall's hoop stretch; the Lagrangian
+cells at the wall–surface corner invert under the ξ2 piston within tens of ps: the crater's
+ejecta), the slow stage.
 
 No material number is set here: they are the material model's (``continuum/data/<material>.toml``)
 and the piston law's (``continuum.solid.piston``).
@@ -218,10 +225,10 @@ class MeridianOperators:
         import basix.ufl
         import dolfinx.fem as fem
         import ufl
+        import dolfinx.la as la
         mesh = mesh_data.mesh
-        if mesh.comm.size != 1:
-            raise InputError("channel comm", mesh.comm.size, "one rank (the channel has no MPI decomposition yet)")
         self.mesh = mesh
+        self.comm = mesh.comm
         V = fem.functionspace(mesh, ("Lagrange", 1))
         X = ufl.SpatialCoordinate(mesh)
         R = X[0]
@@ -244,7 +251,14 @@ class MeridianOperators:
         (self.DR, self.DZ, self.NH), self.W, self.n_pt = ops(2)     # 2×2 Gauss points
         self.DRt, self.DZt, self.NHt = (m.T.tocsr() for m in (self.DR, self.DZ, self.NH))
         w = ufl.TestFunction(V)
-        self.M = fem.assemble_vector(fem.form(rho0 * w * two_pi * R * ufl.dx)).array.copy()
+        # nodal vectors are local (owned + ghost dofs): a sum over cells is completed on the owner
+        # (reverse scatter, add) and copied back to the ghosts (forward scatter)
+        self.im = V.dofmap.index_map
+        self.n_owned = self.im.size_local
+        self._v1 = la.vector(self.im, bs=1)
+        self._v2 = la.vector(self.im, bs=2)
+        Mv = fem.assemble_vector(fem.form(rho0 * w * two_pi * R * ufl.dx))
+        self.M = self.complete(Mv.array.copy())
         xd = V.tabulate_dof_coordinates()
         self.X = np.ascontiguousarray(xd[:, :2])                    # reference node positions (dof order)
         self.cells = V.dofmap.list.copy()                           # (n_cells, 4) dofs, tensor-product order
@@ -260,6 +274,16 @@ class MeridianOperators:
         self.facet_tags = mesh_data.facet_tags
         self.cell_R = self.X[self.cells, 0].mean(axis=1)            # for messages
         self.cell_Z = self.X[self.cells, 1].mean(axis=1)
+
+    def complete(self, a):
+        """A nodal array of partial (per-rank) sums (n_local,) or (n_local, 2) -> the total on every
+        local dof (owned and ghost); the identity on one rank."""
+        import dolfinx.la as la
+        vec = self._v2 if a.ndim == 2 else self._v1
+        vec.array[:] = a.ravel()
+        vec.scatter_reverse(la.InsertMode.add)
+        vec.scatter_forward()
+        return vec.array.reshape(a.shape).copy()
 
     def facets(self, tag: int) -> np.ndarray:
         """(n, 2) dof pairs of the boundary facets with this tag."""
@@ -560,8 +584,6 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
     from mpi4py import MPI
     from meshes import channel as mc
     comm = MPI.COMM_SELF if comm is None else comm
-    if comm.size != 1:
-        raise InputError("channel comm", comm.size, "one rank (the channel has no MPI decomposition yet)")
     pb = problem
     st = ChannelSettings() if settings is None else settings
     if not isinstance(st, ChannelSettings):
@@ -592,28 +614,60 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
         if pb.surface_bc == "roller":
             fix_z[ops.nodes(mc.SURFACE_TAG)] = True
         beta = 2.0
+    # a node fixed on any rank is fixed on every rank that holds it
+    fix_r = ops.complete(fix_r.astype(float)) > 0
+    fix_z = ops.complete(fix_z.astype(float)) > 0
     o_nodes, o_area, o_n = _outer_boundary(ops, mc.OUTER_TAG, X)
     o_rad = (np.hypot(X[o_nodes, 0], X[o_nodes, 1]) if sphere else X[o_nodes, 0])
     if pb.outer_bc == "fixed":
-        fix_r[o_nodes] = True
-        fix_z[o_nodes] = True
+        fo_ = np.zeros(n_node)
+        fo_[o_nodes] = 1.0
+        fo_ = ops.complete(fo_) > 0
+        fix_r |= fo_
+        fix_z |= fo_
     dashpot = pb.outer_bc == "dashpot"
 
-    # ---- the cavity-pressure law per wall segment
+    # ---- the whole wall on every rank: each wall facet lives on one rank, each wall node is owned by
+    # one; they are gathered in the order along the wall (the gas column and the history need it)
+    def along(x2):
+        return np.arctan2(x2[:, 0], x2[:, 1]) if sphere else x2[:, 1]
+
+    w_own = wall_nodes[wall_nodes < ops.n_owned]
+    Xw_all = np.concatenate(comm.allgather(X[w_own]))
+    w_order = np.argsort(along(Xw_all), kind="stable")
     Xm = 0.5 * (X[seg[:, 0]] + X[seg[:, 1]])
+    Xm_all = np.concatenate(comm.allgather(Xm))
+    dz_all = np.concatenate(comm.allgather(np.abs(X[seg[:, 1], 1] - X[seg[:, 0], 1])))
+    s_order = np.argsort(along(Xm_all), kind="stable")
+    Xm_g, dz_g = Xm_all[s_order], dz_all[s_order]
+    n_seg_g = len(Xm_g)
+    counts = comm.allgather(n_seg)
+    start = int(np.sum(counts[:comm.rank]))
+    # position of this rank's segments in the global order
+    inv = np.empty(n_seg_g, np.int64)
+    inv[s_order] = np.arange(n_seg_g)
+    s_l2g = inv[start:start + n_seg]
+
+    # ---- the cavity-pressure law per wall segment (global; every rank evaluates the same law)
     if isinstance(pb.piston, PistonParams):
         if sphere:
             raise InputError("SphereProblem.piston", "PistonParams", "a prescribed pressure law (verification geometry)")
-        z_seg = pb.depth0 + Xm[:, 1]
-        xi = pb.xi(z_seg) if callable(pb.xi) else np.full(n_seg, float(pb.xi))
-        law = SegmentPistons(pb.piston, np.broadcast_to(xi, (n_seg,)), Xm[:, 0], z_seg, rho0)
+        z_seg = pb.depth0 + Xm_g[:, 1]
+        xi = pb.xi(z_seg) if callable(pb.xi) else np.full(n_seg_g, float(pb.xi))
+        law = SegmentPistons(pb.piston, np.broadcast_to(xi, (n_seg_g,)), Xm_g[:, 0], z_seg, rho0)
         if pb.gas_column:
-            dz = np.abs(X[seg[:, 1], 1] - X[seg[:, 0], 1])
-            law = ColumnPistons(law, dz, open_mouth=pb.surface_bc == "free")
+            law = ColumnPistons(law, dz_g, open_mouth=pb.surface_bc == "free")
     else:
-        law = UniformPressure(pb.piston, n_seg)
+        law = UniformPressure(pb.piston, n_seg_g)
+    p_seg_g = np.zeros(n_seg_g)
+    k_seg_g = np.zeros(n_seg_g)
     p_seg = np.zeros(n_seg)
-    k_seg = np.zeros(n_seg)
+
+    def gather_seg(a_loc):
+        return np.concatenate(comm.allgather(a_loc))[s_order]
+
+    def gather_wall(a_loc):
+        return np.concatenate(comm.allgather(a_loc))[w_order]
 
     def r_of_seg(xc):
         return 0.5 * (xc[seg[:, 0], 0] + xc[seg[:, 1], 0])
@@ -621,7 +675,8 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
     def ext_force(t, u, v):
         """External nodal forces (follower pressure on the wall, outer dashpot + exterior stiffness)."""
         xc = X + u
-        law.pressure(t, r_of_seg(xc), p_seg, xc[wall_nodes, 0])
+        law.pressure(t, gather_seg(r_of_seg(xc)), p_seg_g, gather_wall(xc[w_own, 0]))
+        p_seg[:] = p_seg_g[s_l2g]
         f = np.zeros((n_node, 2))
         xa, xb = xc[seg[:, 0]], xc[seg[:, 1]]
         tv = xb - xa
@@ -660,13 +715,18 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
     el = Element(ops)
 
     def check(m, t):
-        if m <= 0.0 or not math.isfinite(m):
+        ok = m > 0.0 and math.isfinite(m)
+        if comm.allreduce(0 if ok else 1, op=MPI.SUM) == 0:      # collective: every rank stops together
+            return
+        msg = ""
+        if not ok:
             bad = ~(el.J > 0) | ~(el.Ftt > 0)
             badc = ~(el.J0 > 0)
             c = int(np.argmax(badc)) if badc.any() else int(np.argmax(bad)) // n_pt
-            raise SolverError(f"channel: inverted element at R={ops.cell_R[c]*1e6:.4g} um, "
-                              f"Z={ops.cell_Z[c]*1e6:.4g} um, t={t*1e9:.4g} ns (det F <= 0: the mesh "
-                              f"cannot follow this deformation)")
+            msg = (f"channel: inverted element at R={ops.cell_R[c]*1e6:.4g} um, "
+                   f"Z={ops.cell_Z[c]*1e6:.4g} um, t={t*1e9:.4g} ns (det F <= 0: the mesh "
+                   f"cannot follow this deformation)")
+        raise SolverError(next(x for x in comm.allgather(msg) if x))
 
     def apply_fixed(a_):
         a_[fix_r, 0] = 0.0
@@ -679,21 +739,21 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
     el.kinematics(u)
     f_int = el.force(sig, qv_c).copy()
     f_ext, f_wall = ext_force(0.0, u, v)
-    a = apply_fixed((f_ext - f_int) / M[:, None])
+    a = apply_fixed(ops.complete(f_ext - f_int) / M[:, None])
     c_q = np.asarray(mat.sound_speed(state), float)
     h_c = el.size(u)
     c_c = np.max(c_q.reshape(n_c, n_pt), axis=1)
-    dt = 0.05 * st.cfl * float(np.min(h_c / c_c))
+    dt = comm.allreduce(0.05 * st.cfl * float(np.min(h_c / c_c)), op=MPI.MIN)
     t_end = pb.t_end
     if t_end is None:
         t_un = law.t_unloaded
         t_end = (t_un + pb.t_relax) if t_un is not None and math.isfinite(t_un) else 40e-9
     dt_hist = t_end / st.n_history
     next_hist = dt_hist
-    hist = {"t": [0.0], "x": [X[wall_nodes].copy()], "p": [p_seg.copy()], "KE": [0.0], "IE": [0.0], "Wp": [0.0],
+    hist = {"t": [0.0], "x": [Xw_all[w_order].copy()], "p": [p_seg_g.copy()], "KE": [0.0], "IE": [0.0], "Wp": [0.0],
             "Wout": [0.0], "Wdamp": [0.0], "Wint": [0.0]}
     W_p = W_out = W_damp = W_int = 0.0
-    r_max = X[wall_nodes, 0].copy()
+    r_max = X[w_own, 0].copy()
     n_steps = 0
     timers = {"kinematics": 0.0, "constitutive": 0.0, "forces": 0.0, "other": 0.0}
     tp = _time.perf_counter
@@ -727,7 +787,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
         f_ext_new, f_wall_new = ext_force(t_new, u_new, v)
         t3 = tp()
         timers["forces"] += t3 - t2
-        a_new = (f_ext_new - f_int_new) / M[:, None]
+        a_new = ops.complete(f_ext_new - f_int_new) / M[:, None]
         if damping:
             a_new -= damping * v
         apply_fixed(a_new)
@@ -735,7 +795,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
         W_int += 0.5 * float(np.sum((f_int + f_int_new) * du))
         W_out -= 0.5 * float(np.sum(((f_ext - f_wall) + (f_ext_new - f_wall_new)) * du))
         if damping:
-            W_damp += damping * float(np.sum(M[:, None] * v * du))
+            W_damp += damping * float(np.sum(M[:ops.n_owned, None] * v[:ops.n_owned] * du[:ops.n_owned]))
         u, f_int, f_ext, f_wall, a, t = u_new, f_int_new, f_ext_new, f_wall_new, a_new, t_new
         # next step (wave speed every step in the shock stage, then every sound_every steps + 5 %)
         if t < st.t_shock or n_steps % st.sound_every == 0:
@@ -744,39 +804,48 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
             if t >= st.t_shock:
                 c_c = c_c * 1.05
         sp = signal_speed(c_c, h_v, div_v, cq, cl) if use_visc else c_c
-        dt_new = st.cfl * float(np.min(h_c / sp))
-        law.stiffness(r_of_seg(X + u), k_seg)
-        if np.any(k_seg > 0):
+        dt_new = st.cfl * float(np.min(h_c / sp)) if n_c else math.inf
+        xs = X + u
+        law.stiffness(gather_seg(r_of_seg(xs)), k_seg_g)
+        if np.any(k_seg_g > 0):
             # the piston's stiffness on a wall node: k 2πr × (its wall length), against its mass
-            xs = X + u
             L = np.linalg.norm(xs[seg[:, 1]] - xs[seg[:, 0]], axis=1)
-            kk = k_seg * 2.0 * math.pi * r_of_seg(xs) * 0.5 * L
-            kp = np.bincount(seg[:, 0], weights=kk, minlength=n_node) + np.bincount(seg[:, 1], weights=kk,
-                                                                                    minlength=n_node)
+            kk = k_seg_g[s_l2g] * 2.0 * math.pi * r_of_seg(xs) * 0.5 * L
+            kp = ops.complete(np.bincount(seg[:, 0], weights=kk, minlength=n_node)
+                              + np.bincount(seg[:, 1], weights=kk, minlength=n_node))
             m_ = kp > 0
-            dt_new = min(dt_new, st.cfl * 2.0 / math.sqrt(float(np.max(kp[m_] / M[m_]))))
+            if m_.any():
+                dt_new = min(dt_new, st.cfl * 2.0 / math.sqrt(float(np.max(kp[m_] / M[m_]))))
+        dt_new = comm.allreduce(dt_new, op=MPI.MIN)
         dt_new = min(dt_new, 1.1 * dt, t_end - t if t_end - t > 1e-18 else dt)
         v_int = v + 0.5 * dt * a
         v = v + 0.5 * (dt + dt_new) * a
         dt = dt_new
-        xw = X[wall_nodes] + u[wall_nodes]
+        xw = X[w_own] + u[w_own]
         np.maximum(r_max, xw[:, 0], out=r_max)
         if t >= next_hist or t >= t_end - 1e-30:
             next_hist += dt_hist
-            KE = 0.5 * float(np.sum(M[:, None] * v_int ** 2))
-            IE = float(np.dot(ops.W * rho0, np.asarray(state["e"]) - e_ref))
-            if not math.isfinite(KE + IE + float(xw.sum())):
+            own = slice(0, ops.n_owned)
+            KE_l = 0.5 * float(np.sum(M[own, None] * v_int[own] ** 2))
+            IE_l = float(np.dot(ops.W * rho0, np.asarray(state["e"]) - e_ref))
+            # the works are sums of this rank's partial forces over its local dofs
+            sums = comm.allreduce(np.array([KE_l, IE_l, W_p, W_out, W_damp, W_int]), op=MPI.SUM)
+            KE, IE = float(sums[0]), float(sums[1])
+            x_all = np.concatenate(comm.allgather(xw))[w_order]
+            if not math.isfinite(KE + IE + float(x_all.sum())):
                 raise SolverError(f"channel: non-finite state at t={t*1e9:.4g} ns")
-            hist["t"].append(t); hist["x"].append(xw.copy()); hist["p"].append(p_seg.copy())
-            hist["KE"].append(KE); hist["IE"].append(IE); hist["Wp"].append(W_p); hist["Wout"].append(W_out)
-            hist["Wdamp"].append(W_damp); hist["Wint"].append(W_int)
+            hist["t"].append(t); hist["x"].append(x_all); hist["p"].append(p_seg_g.copy())
+            hist["KE"].append(KE); hist["IE"].append(IE); hist["Wp"].append(float(sums[2]))
+            hist["Wout"].append(float(sums[3])); hist["Wdamp"].append(float(sums[4])); hist["Wint"].append(float(sums[5]))
         timers["other"] += tp() - t3
     h = {k: np.asarray(val) for k, val in hist.items()}
     z = np.zeros_like(h["t"])
     energy = energy_balance(piston_work=h["Wp"], kinetic=h["KE"], internal=h["IE"], boundary_outflow=h["Wout"],
                             damping=h["Wdamp"], stress_work=h["Wint"], remap=z)
     timers["setup"] = setup
-    info = {"n_steps": n_steps, "n_cells": n_c, "n_nodes": n_node, "n_points": n_q, "n_wall_segments": n_seg,
+    info = {"n_steps": n_steps, "n_cells": comm.allreduce(n_c, op=MPI.SUM),
+            "n_nodes": comm.allreduce(ops.n_owned, op=MPI.SUM), "n_points": comm.allreduce(n_q, op=MPI.SUM),
+            "n_wall_segments": n_seg_g,
             "ranks": comm.size, "wall_time_s": _time.perf_counter() - t_wall0, "timers_s": timers,
             "t_end": t_end, "h_wall": h_wall, "piston": law.describe(),
             "geometry": "sphere" if sphere else "channel",
@@ -786,6 +855,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
                          if isinstance(law, ColumnPistons) else
                          ("the cavity pressure of each wall segment is the slice's piston law at its depth "
                           "(calibrated unloading delay; no gas column, no vented mass)"),
-                         "one MPI rank"]}
-    return ChannelResult(t=h["t"], X_wall=X[wall_nodes].copy(), x_wall=h["x"], p_wall=h["p"], energy=energy,
-                         r_max=r_max, info=info, X_nodes=X.copy(), u_end=u.copy(), cells=ops.cells.copy())
+                         ]}
+    return ChannelResult(t=h["t"], X_wall=Xw_all[w_order].copy(), x_wall=h["x"], p_wall=h["p"], energy=energy,
+                         r_max=np.concatenate(comm.allgather(r_max))[w_order], info=info, X_nodes=X.copy(),
+                         u_end=u.copy(), cells=ops.cells.copy())
