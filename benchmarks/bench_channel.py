@@ -1,6 +1,7 @@
 """Benchmark: cost of the (r, z) channel solver per cell·step, against the depth slice's.
 
     .venv/bin/python benchmarks/bench_channel.py [--n-wall 8] [--t-end-ns 3] [--rows 1]
+    .venv/bin/mpirun -n 2 .venv/bin/python benchmarks/bench_channel.py --channel-only --rows 16 --t-end-ns 1
 
 Two problems with the same physics (ξ2 at 390 µm: the LiF model, the gas piston, shock
 viscosity, no rezoning), the slice's radial mesh in both:
@@ -13,7 +14,8 @@ viscosity, no rezoning), the slice's radial mesh in both:
 Prints the steps, cells, wall time, µs per cell·step (channel: per 2×2-Gauss cell) and the
 channel's timer split (kinematics, constitutive update, forces incl. the piston, other =
 Python bookkeeping, histories, step size). The clock starts after a warm-up run of each
-(numba cache, DOLFINx forms). The channel runs on one rank (no MPI decomposition yet).
+(numba cache, DOLFINx forms). ``--channel-only`` times the channel alone on COMM_WORLD (run it
+under ``mpirun -n 1`` and ``-n 2`` for the 2-rank speed-up).
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ def main():
     ap.add_argument("--n-wall", type=float, default=8.0)
     ap.add_argument("--t-end-ns", type=float, default=3.0)
     ap.add_argument("--rows", type=int, default=1, help="cells of the strip in z")
+    ap.add_argument("--channel-only", action="store_true", help="time the channel alone on COMM_WORLD")
     a = ap.parse_args()
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from lif_testdata import lif_model_data
@@ -51,11 +54,25 @@ def main():
         return run_slice(SliceProblem(material=solid_material(mat), piston=pp, r_wall0=rb, xi=xi, depth=z,
                                       r_out=40e-6, t_end=t_end), SolverSettings(**kw))
 
-    def channel_run(t_end):
+    def channel_run(t_end, comm=MPI.COMM_SELF):
         rows = a.rows
         return run_channel(ChannelProblem(material=solid_material(mat), piston=pp, r_wall=rb, xi=xi, depth0=z,
                                           z_max=rows * hz, r_out=40e-6, surface_bc="roller", t_end=t_end),
-                           ChannelSettings(**kw, h_surf=hz * (0.999 if rows == 1 else 1.0), grading_z=1.0))
+                           ChannelSettings(**kw, h_surf=hz * (0.999 if rows == 1 else 1.0), grading_z=1.0), comm)
+
+    if a.channel_only:
+        comm = MPI.COMM_WORLD
+        channel_run(2e-11, comm)
+        comm.Barrier()
+        t0 = time.perf_counter()
+        c = channel_run(a.t_end_ns * 1e-9, comm)
+        comm.Barrier()
+        wc = time.perf_counter() - t0
+        if comm.rank == 0:
+            nc, cc = c.info["n_steps"], c.info["n_cells"]
+            print(f"channel on {comm.size} rank(s): {nc} steps x {cc} cells, {wc:.2f} s, "
+                  f"{1e6 * wc / (nc * cc):.3f} us per cell-step; r_max {c.r_max[0] * 1e6:.4f} um")
+        return
 
     slice_run(2e-11)
     channel_run(2e-11)

@@ -182,3 +182,26 @@ def test_strip_reproduces_slice_390um_through_the_unloading():
     assert np.max(np.abs(rc - sl.r_wall)) / sl.r_max < 0.01
     assert abs(ch.r_final[0] / sl.r_wall[-1] - 1) < 0.01
     assert ch.energy["balance_error"] < 0.01
+
+
+@pytest.mark.slow
+def test_dynamic_sphere_converges_at_order_above_1_4(elastic):
+    """The dynamic spherical cavity (as above) refined twice (10, 20, 40 elements per a; 16, 32, 64
+    angles; h_max 0.5, 0.25, 0.125 µm): the largest wall error before the round trip falls at an
+    observed order (log-log slope over the three levels) above 1.4 (measured on the symmetry-plane
+    node: 2.00 % -> 0.669 % -> 0.2015 %, order 1.66; axis node 2.14 % -> 0.86 % -> 0.22 %)."""
+    a, b, p0, t_r = 1e-6, 10e-6, 1e7, 0.05e-9
+    K, G, rho = elastic.K0, elastic.G, elastic.rho0
+    T = 2 * (b - a) / math.sqrt((K + 4 * G / 3) / rho)
+    errs, hs = [], []
+    for k, (nw, nth, hm) in enumerate([(10, 16, 0.5e-6), (20, 32, 0.25e-6), (40, 64, 0.125e-6)]):
+        pb = SphereProblem(material=elastic, piston=PrescribedPressure(lambda t: p0 * (1 - math.exp(-t / t_r))),
+                           a=a, b=b, outer_bc="dashpot", t_end=T, artificial_viscosity=False)
+        res = run_channel(pb, ChannelSettings(h_wall=a / nw, grading=1.05, h_max=hm, n_theta=nth, n_history=300))
+        m = res.t > 0
+        u_ref = u_sphere_exact(res.t[m], a, p0, t_r, rho, K, G)
+        errs.append(np.max(np.abs(_u_radial(res)[m] - u_ref[:, None])) / np.max(np.abs(u_ref)))
+        hs.append(a / nw)
+    order = np.polyfit(np.log(hs), np.log(errs), 1)[0]
+    assert order > 1.4, (errs, order)
+    assert errs[-1] < 0.005
