@@ -69,8 +69,16 @@ def _mpirun(case, timeout=300):
     env = dict(os.environ, OMP_NUM_THREADS="1")
     p = subprocess.run([str(MPIRUN), "-n", "2", sys.executable, str(Path(__file__).resolve()), case], cwd=ROOT,
                        env=env, capture_output=True, text=True, timeout=timeout)
-    lines = [json.loads(x) for x in p.stdout.splitlines() if x.startswith("{")]
-    return p, lines
+    # the ranks' lines can arrive glued together through mpirun: decode the objects one by one
+    out, dec, k = [], json.JSONDecoder(), 0
+    text = p.stdout
+    while True:
+        k = text.find("{", k)
+        if k < 0:
+            break
+        obj, k = dec.raw_decode(text, k)
+        out.append(obj)
+    return p, out
 
 
 @pytest.mark.parametrize("case", ["sphere", "law", "column"])

@@ -155,3 +155,39 @@ def test_viscosity_length_is_the_cell_length_along_the_compression():
     assert np.allclose(h_r, dr, rtol=1e-12)
     assert np.allclose(h_z, dz, rtol=1e-12)
     assert np.max(dr / dz) > 3 and np.min(dr / dz) < 0.6        # elongated both ways: a real test
+
+
+def test_fields_at_output_times_write_a_paraview_series(lif, tmp_path):
+    """Output times give nodal displacement / velocity and per-cell pressure, von Mises stress,
+    damage and melt; written with coupling.fields.write_xdmf_series (XDMF 3 + HDF5) they read back
+    with the values of the run: the largest displacement of the last frame is the wall's."""
+    import h5py
+    from coupling.fields import write_xdmf_series
+    mat = solid_material(lif, {"damage": False, "melting": False})
+    pb = SphereProblem(material=mat, piston=PrescribedPressure(lambda t: 1e8), a=1e-6, b=4e-6, outer_bc="dashpot",
+                       t_end=0.3e-9, artificial_viscosity=False, output_times=(0.0, 0.1e-9, 0.3e-9))
+    res = run_channel(pb, ChannelSettings(h_wall=0.2e-6, grading=1.2, h_max=0.5e-6, n_theta=8, n_history=20))
+    # taken at the first step that reaches each time (the slice's rule; steps are ~3 ps here)
+    for f, t_out in zip(res.fields, (0.0, 0.1e-9, 0.3e-9)):
+        assert t_out <= f["t"] < t_out + 5e-12
+    assert len(res.fields) == 3
+    last = res.fields[-1]
+    assert np.max(np.hypot(*last["u"].T)) == pytest.approx(
+        np.max(np.hypot(*(res.x_wall[-1] - res.X_wall).T)), rel=1e-12)
+    assert np.all(last["pressure"] != 0.0) and np.all(last["von_mises"] >= 0.0)
+    steps = [(f["t"], {"displacement_r_m": f["u"][:, 0], "displacement_z_m": f["u"][:, 1]},
+              {"pressure_Pa": f["pressure"], "von_mises_Pa": f["von_mises"], "damage": f["damage"], "melt": f["melt"]})
+             for f in res.fields]
+    units = {"displacement_r_m": "m", "displacement_z_m": "m", "pressure_Pa": "Pa", "von_mises_Pa": "Pa",
+             "damage": "1", "melt": "1"}
+    path = write_xdmf_series(tmp_path / "fields.xdmf", res.X_nodes, res.quads_ccw(), "quad", steps, units)
+    assert path.exists()
+    with h5py.File(path.with_suffix(".h5"), "r") as h5:
+        names = []
+        h5.visit(names.append)
+        arrays = [h5[n][()] for n in names if isinstance(h5[n], h5py.Dataset)]
+    assert any(a.shape == (len(res.X_nodes),) and np.allclose(a, last["u"][:, 0]) for a in arrays)
+    # counter-clockwise cells: positive areas
+    p = res.X_nodes[res.quads_ccw()]
+    area = np.sum(p[:, :, 0] * np.roll(p[:, :, 1], -1, axis=1) - np.roll(p[:, :, 0], -1, axis=1) * p[:, :, 1], axis=1)
+    assert np.all(area > 0)

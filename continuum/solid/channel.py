@@ -199,6 +199,9 @@ class ChannelResult:
     r_max: np.ndarray                    # (n_wall,) largest wall radius reached per wall node
     info: dict = field(default_factory=dict)
     fields: list = field(default_factory=list)
+    # fields at the problem's output_times (``fields``: dicts t, u, v (nodal, this rank's dofs), pressure,
+    # von_mises, damage, melt (per cell, this rank's cells)); quads_ccw() gives the cells in the
+    # counter-clockwise vertex order of XDMF/VTK (for coupling.fields.write_xdmf_series)
     X_nodes: np.ndarray | None = None    # (n_node, 2) reference positions of all nodes
     u_end: np.ndarray | None = None      # (n_node, 2) their displacement at the end
     cells: np.ndarray | None = None      # (n_cells, 4) node indices (tensor-product order)
@@ -215,6 +218,16 @@ class ChannelResult:
     @property
     def r_final(self) -> np.ndarray:
         return self.x_wall[-1, :, 0]
+
+    def quads_ccw(self) -> np.ndarray:
+        """The cells' nodes in counter-clockwise order (DOLFINx's tensor-product order 0, 1, 2, 3 ->
+        0, 1, 3, 2), oriented by the sign of their reference area."""
+        q = self.cells[:, [0, 1, 3, 2]].copy()
+        p = self.X_nodes[q]
+        area = np.sum(p[:, :, 0] * np.roll(p[:, :, 1], -1, axis=1) - np.roll(p[:, :, 0], -1, axis=1) * p[:, :, 1],
+                      axis=1)
+        q[area < 0] = q[area < 0][:, ::-1]
+        return q
 
 
 class MeridianOperators:
@@ -750,6 +763,25 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
         t_end = (t_un + pb.t_relax) if t_un is not None and math.isfinite(t_un) else 40e-9
     dt_hist = t_end / st.n_history
     next_hist = dt_hist
+    out_times = sorted(float(x) for x in pb.output_times)
+    fields = []
+
+    def snapshot(t_, u_, v_):
+        """Fields at t_ on this rank's cells: nodal u, v; per cell the means over its points of the
+        pressure −tr σ/3, the von Mises stress √(3/2 dev σ : dev σ), damage and the molten fraction."""
+        sg = np.asarray(state["sigma"], float).reshape(n_c, n_pt, 3, 3)
+        pr = -np.trace(sg, axis1=2, axis2=3) / 3.0
+        dev = sg + pr[..., None, None] * np.eye(3)
+        vm = np.sqrt(1.5 * np.sum(dev * dev, axis=(2, 3)))
+        fields.append({"t": float(t_), "u": u_.copy(), "v": v_.copy(), "pressure": pr.mean(axis=1),
+                       "von_mises": vm.mean(axis=1),
+                       "damage": np.asarray(state["damage"], float).reshape(n_c, n_pt).mean(axis=1),
+                       "melt": np.asarray(state["melted"], float).reshape(n_c, n_pt).mean(axis=1)})
+
+    if out_times and out_times[0] <= 0.0:
+        snapshot(0.0, u, v)
+        while out_times and out_times[0] <= 0.0:
+            out_times.pop(0)
     hist = {"t": [0.0], "x": [Xw_all[w_order].copy()], "p": [p_seg_g.copy()], "KE": [0.0], "IE": [0.0], "Wp": [0.0],
             "Wout": [0.0], "Wdamp": [0.0], "Wint": [0.0]}
     W_p = W_out = W_damp = W_int = 0.0
@@ -823,6 +855,10 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
         dt = dt_new
         xw = X[w_own] + u[w_own]
         np.maximum(r_max, xw[:, 0], out=r_max)
+        if out_times and t >= out_times[0] - 1e-30:
+            snapshot(t, u, v_int)
+            while out_times and out_times[0] <= t + 1e-30:
+                out_times.pop(0)
         if t >= next_hist or t >= t_end - 1e-30:
             next_hist += dt_hist
             own = slice(0, ops.n_owned)
@@ -858,4 +894,4 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None) -> 
                          ]}
     return ChannelResult(t=h["t"], X_wall=Xw_all[w_order].copy(), x_wall=h["x"], p_wall=h["p"], energy=energy,
                          r_max=np.concatenate(comm.allgather(r_max))[w_order], info=info, X_nodes=X.copy(),
-                         u_end=u.copy(), cells=ops.cells.copy())
+                         u_end=u.copy(), cells=ops.cells.copy(), fields=fields)
