@@ -16,8 +16,9 @@ Geometries:
 
 * :mod:`continuum.solid.slice` (+ ``_slice_kernel``) — the depth slice, 1D radial (cylindrical,
   plane strain in z);
-* the (r, z) channel (DESIGN §2) goes beside it as ``channel.py`` (+ its kernel), on the same
-  problem, settings, material, piston law and energy balance.
+* :mod:`continuum.solid.channel` (+ ``channel_kernel``, ``channel_gas``) — the (r, z) channel
+  (DESIGN §2): the meridian plane with the free surface, on the same settings, material, piston
+  law and energy balance (its problem ``ChannelProblem`` lives in its module; docs/CHANNEL.md).
 
 The constitutive model itself (EOS, strength, melting, damage) serves every continuum model,
 the Baer–Nunziato crater module included, and stays in :mod:`continuum.material`.
