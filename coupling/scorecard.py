@@ -112,6 +112,31 @@ def _how_far(ours, reference, tol) -> str:
     return ""
 
 
+def _why(id_: str, results: dict, scene) -> str:
+    """What the run's own results say about why an entry disagrees (only where they say something)."""
+    rvd = results.get("radius_vs_depth") or {}
+    par, src = rvd.get("parameters") or {}, rvd.get("parameter_sources") or {}
+    g = par.get("piston.gamma")
+    if id_ == "damage_extent" and g is not None and abs(g - 1.75) > 1e-6:
+        return (f"why: the piston's γ = {g:.4g} ({src.get('piston.gamma', '?')}) makes the initial pressure jump "
+                f"(γ − 1) ρ0 e {(g - 1) / 0.75:.2f}× what the paper's γ = 1.75 gives")
+    if id_ in ("fig4d_xi1_radius", "fig4d_xi2_radius"):
+        why = "why: the depth slice's end state (docs/ENDSTATE.md §6: lock or recollapse decided by the innermost hot ring)"
+        return why + (f"; piston γ = {g:.4g} ({src.get('piston.gamma')})" if g is not None else "")
+    if id_ == "xi1_channel_end_slice":
+        return "why: a depth slice has no flow along the channel, so a column is never fed from its neighbours"
+    md = results.get("md_core") or {}
+    if id_ == "md_residual_pressure" and md and not md.get("flow_stopped"):
+        t = (md.get("scaling") or {}).get("t_total_s")
+        return ("why: the scaled MD's radial flow has not stopped by its end" + (f" ({t * 1e12:.3g} ps)" if t else "")
+                + ": the residual is read from a fluid still moving")
+    cr = results.get("crater_thresholds") or {}
+    if id_ == "first_spall_depth" and cr.get("grid"):
+        dz = scene.crater.z_extent / scene.crater.n_z * 1e6
+        return f"why: the grid's dz = {dz:.3g} µm, so a spall plane is resolved only to ±{dz / 2:.2g} µm"
+    return ""
+
+
 def _missing(stage: str) -> str:
     return f"not computed: stage {stage} is not in this run's outputs"
 
@@ -339,9 +364,9 @@ def entries(results: dict, scene) -> list[dict]:
         if e["pass"] is None:
             e["pass"] = verdict(e["ours"], e["reference"], e["tolerance"])
         if e["pass"] is False:
-            off = _how_far(e["ours"], e["reference"], e["tolerance"])
-            if off:
-                e["note"] = (e["note"] + "; " if e["note"] else "") + off
+            for more in (_how_far(e["ours"], e["reference"], e["tolerance"]), _why(e["id"], results, scene)):
+                if more:
+                    e["note"] = (e["note"] + "; " if e["note"] else "") + more
     got = [e["id"] for e in out]
     assert tuple(got) == REQUIRED, got
     return out
