@@ -81,14 +81,14 @@ def grind(nr=500, nz=300, nrep=5, kernel="numba", order=2, what="rhs"):
     else:
         cfg = BNConfig(nr=nr, nz=nz, r_lo=0.0, r_hi=s.r_max, z_lo=-(s.z_extent - s.gas_layer), z_hi=s.gas_layer,
                        eos_s=es, eos_g=eg, cfl=s.cfl, rk=s.rk, order=order, spall_strength=12.1e9,
-                       p_void=s.gas_pressure, gas_e_max=filler_e_max(m), alpha_min=s.alpha_eps)
+                       gas_e_max=filler_e_max(m), alpha_min=s.alpha_eps)
         sol = BNSolver(cfg, W)
         for _ in range(3):   # a few steps: waves, a state that is not uniform
             sol.step()
         Wp = sol._Wbuf[sol._wcur]
         g = sol._g
         if what == "rhs":
-            wall, cpu = _best(lambda: fast._rhs(Wp, sol.dr, sol.dz, sol.rc, sol.rf, True, order, *g), nrep)
+            wall, cpu = _best(lambda: fast._rhs(Wp, sol.dr, sol.dz, sol.rc, sol.rf, True, order, *g, True), nrep)
         else:
             U0, Uo, Wo = sol.U, np.empty_like(sol.U), np.empty_like(Wp)
             tf = sol.tfail.copy()
@@ -96,7 +96,7 @@ def grind(nr=500, nz=300, nrep=5, kernel="numba", order=2, what="rhs"):
 
             def st():
                 fast._stage(Wp, sol.dr, sol.dz, sol.rc, sol.rf, True, order, *g, 2, 1e-14, U0, U0, Uo, sol._volr,
-                            True, c.alpha_void, c.spall_strength, sol.t, tf, c.p_void, c.gas_e_max, c.alpha_min,
+                            True, c.alpha_void, c.spall_strength, sol.t, tf, c.gas_e_max, c.alpha_min,
                             c.rho_floor, sol._kinds, Wo, 0, 0.0)   # nb = 0: every row computed
             wall, cpu = _best(st, nrep)
     n = nr * nz * 9

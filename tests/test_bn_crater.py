@@ -82,7 +82,7 @@ def _column(xi, nr, t_end=0.3e-9, nz=4):
     W0 = np.repeat(W0[:, :1, :], nz, axis=1)
     bc = {"r_lo": "axis", "r_hi": "outflow", "z_lo": "periodic", "z_hi": "periodic"}
     cfg = BNConfig(nr=nr, nz=nz, r_lo=0.0, r_hi=s.r_max, z_lo=z_lo, z_hi=z_lo + s.z_extent, eos_s=es, eos_g=eg,
-                   bc=bc, rk=3, order=1, p_void=s.gas_pressure, gas_e_max=filler_e_max(m), alpha_min=s.alpha_eps)
+                   bc=bc, rk=3, order=1, gas_e_max=filler_e_max(m), alpha_min=s.alpha_eps)
     sol = BNSolver(cfg, W0)
     law = CumulativeDamage(sol, 1e9, 1.0, math.inf)
     state = {"t": 0.0, "pmin": 0.0}
@@ -300,7 +300,7 @@ def test_damage_accrual_numba_equals_numpy_reference():
     out = []
     for f in (_accrue, _accrue_reference):
         tf, D, force = tf0.copy(), D0.copy(), np.empty((nz, nr), dtype=bool)
-        n = f(W, tf, D, 2e-12, 3e-10, 1e9, 1.0, 0.3486, 0.5, 101325.0, force)
+        n = f(W, tf, D, 2e-12, 3e-10, 1e9, 1.0, 0.3486, 0.5, force)
         out.append((n, tf, D, force))
     (na, ta, Da, fa), (nb, tb, Db, fb) = out
     assert na == nb and na[0] > 0 and na[1] > 0

@@ -49,8 +49,8 @@ def test_relax_and_cons_to_prim_numba_equal_reference():
     U1, U2 = U.copy(), U.copy()
     t1 = np.full(U.shape[1:], np.inf)
     t2 = t1.copy()
-    n1 = reference.relax(U1, gs, ps, gg, pg, 1e-3, 1.0, 0.5, t1, 0.1)
-    n2 = fast.relax(U2, gs, ps, gg, pg, 1e-3, 1.0, 0.5, t2, 0.1)
+    n1 = reference.relax(U1, gs, ps, gg, pg, 1e-3, 1.0, 0.5, t1)
+    n2 = fast.relax(U2, gs, ps, gg, pg, 1e-3, 1.0, 0.5, t2)
     assert n1 == n2
     assert np.max(np.abs(U1 - U2)) < 1e-12 * np.max(np.abs(U1))
     assert np.array_equal(np.isfinite(t1), np.isfinite(t2))
@@ -65,7 +65,7 @@ def test_pressure_relaxation_conserves_and_equilibrates():
     U = prim_to_cons(W, StiffenedGas(gs, ps), StiffenedGas(gg, pg))
     tot0 = (U[1] + U[5]).copy(), (U[2] + U[6]).copy(), (U[4] + U[8]).copy()
     t = np.full(U.shape[1:], np.inf)
-    reference.relax(U, gs, ps, gg, pg, 1e-3, np.inf, 0.0, t, 0.0)
+    reference.relax(U, gs, ps, gg, pg, 1e-3, np.inf, 0.0, t)
     Wr, _ = reference.cons_to_prim(U.copy(), gs, ps, gg, pg, 1e-12, 1e-12)
     assert np.allclose(U[1] + U[5], tot0[0], rtol=1e-14)
     assert np.allclose(U[2] + U[6], tot0[1], rtol=1e-13, atol=1e-13)
@@ -106,7 +106,7 @@ def _crater_pair(order, sigma=2e9):
     out = []
     for fused in (True, False):
         cfg = BNConfig(nr=s.nr, nz=s.nz, r_lo=0.0, r_hi=s.r_max, z_lo=z_lo, z_hi=z_lo + s.z_extent, eos_s=es,
-                       eos_g=eg, cfl=s.cfl, rk=3, order=order, spall_strength=sigma, p_void=s.gas_pressure,
+                       eos_g=eg, cfl=s.cfl, rk=3, order=order, spall_strength=sigma,
                        gas_e_max=filler_e_max(m), alpha_min=s.alpha_eps, z_block_tol=None)
         sol = BNSolver(cfg, W0)
         sol._fused = fused   # False: the step composed of the numba twins (rhs, cons_to_prim, relax, max_speed)
@@ -117,7 +117,8 @@ def _crater_pair(order, sigma=2e9):
 @pytest.mark.parametrize("order", [1, 2])
 def test_fused_stage_equals_the_composed_numba_twins_bit_for_bit(order):
     # the solver's fused stage performs the same operations on the same numbers as
-    # cons_to_prim -> rhs -> axpy -> cons_to_prim -> relax -> max_speed: identical state,
+    # cons_to_prim -> rhs -> axpy -> floor_mass -> relax_velocity -> cons_to_prim -> relax_pressure
+    # -> cons_to_prim -> max_speed: identical state,
     # failure clock, counters; only the energy diagnostic is summed in another order
     a, b = _crater_pair(order)
     for _ in range(40):

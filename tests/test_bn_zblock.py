@@ -18,7 +18,7 @@ def _solver(s: CraterSetup, tol, sigma):
     es, eg = lif_eos(m), gas_eos(m)
     W0, z_lo, _ = initial_state(s, es, eg, m)
     cfg = BNConfig(nr=s.nr, nz=s.nz, r_lo=0.0, r_hi=s.r_max, z_lo=z_lo, z_hi=z_lo + s.z_extent, eos_s=es, eos_g=eg,
-                   cfl=s.cfl, rk=3, order=s.order, spall_strength=sigma, p_void=s.gas_pressure,
+                   cfl=s.cfl, rk=3, order=s.order, spall_strength=sigma,
                    gas_e_max=filler_e_max(m), alpha_min=s.alpha_eps, z_block_tol=tol)
     return BNSolver(cfg, W0)
 

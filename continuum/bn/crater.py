@@ -143,7 +143,7 @@ class CumulativeDamage:
         acc = _accrue if c.kernel == "numba" else _accrue_reference
         force = self._force
         n_new, n_force = acc(W, sol.tfail, self.D, dt, sol.t, self.sigma0, self.lam, self.K,
-                             1.0 - c.alpha_void, c.p_void, force)
+                             1.0 - c.alpha_void, force)
         self.n_fail += int(n_new)
         if n_force:
             jj, ii = np.nonzero(force)
@@ -151,16 +151,16 @@ class CumulativeDamage:
             vol = sol._vol[0, ii]
             e0 = float(np.sum((Us[4, 0] + Us[8, 0]) * vol))
             ts = sol.tfail[jj, ii][None, :].copy()
-            sol._k.relax(Us, *sol._g, c.alpha_void, -np.inf, sol.t, ts, c.p_void, c.gas_e_max, c.alpha_min)
+            sol._k.relax(Us, *sol._g, c.alpha_void, -np.inf, sol.t, ts, c.gas_e_max, c.alpha_min)
             sol.U[:, jj, ii] = Us[:, 0, :]
             sol.e_filler_removed += e0 - float(np.sum((Us[4, 0] + Us[8, 0]) * vol))
             sol.invalidate()
 
 
-def _accrue_reference(W, tfail, D, dt, t, sigma0, lam, K, a_intact, p_void, force):
+def _accrue_reference(W, tfail, D, dt, t, sigma0, lam, K, a_intact, force):
     """One step of the damage law (numpy): D += dt·max(0, −p_s − σ0)^λ in unfailed LiF cells
     (α_s > a_intact), failure where D ≥ K (tfail = t); ``force`` := the cells failed now whose
-    pressure is below p_void (to be relaxed: the kernels held them during the step; they never
+    solid is in tension, p_s < 0 (to be relaxed: the kernels held them during the step; they never
     hold a failed cell afterwards). Returns (new failures, cells to force)."""
     intact = W[0] > a_intact
     failed = np.isfinite(tfail)
@@ -171,13 +171,13 @@ def _accrue_reference(W, tfail, D, dt, t, sigma0, lam, K, a_intact, p_void, forc
         D[live] += dt * load[live] ** lam
         new = live & (D >= K)
         tfail[new] = t
-        force[...] = new & (W[4] < p_void)
+        force[...] = new & (W[4] < 0.0)
         return int(new.sum()), int(force.sum())
     return 0, 0
 
 
 @njit(cache=True, error_model="numpy")
-def _accrue(W, tfail, D, dt, t, sigma0, lam, K, a_intact, p_void, force):
+def _accrue(W, tfail, D, dt, t, sigma0, lam, K, a_intact, force):
     """numba twin of :func:`_accrue_reference` (one pass, no temporaries)."""
     n_new = 0
     n_force = 0
@@ -193,7 +193,7 @@ def _accrue(W, tfail, D, dt, t, sigma0, lam, K, a_intact, p_void, force):
                 if D[j, i] >= K:
                     tfail[j, i] = t
                     n_new += 1
-                    f = p < p_void
+                    f = p < 0.0
             force[j, i] = f
             n_force += f
     return n_new, n_force
@@ -262,7 +262,7 @@ def run_crater(s: CraterSetup, progress=None) -> dict:
     cfg = BNConfig(nr=s.nr, nz=s.nz, r_lo=0.0, r_hi=s.r_max, z_lo=z_lo, z_hi=z_lo + s.z_extent,
                    eos_s=eos_s, eos_g=eos_g, axisym=True,
                    bc={"r_lo": "axis", "r_hi": "outflow", "z_lo": "outflow", "z_hi": "outflow"},
-                   cfl=s.cfl, rk=s.rk, order=s.order, spall_strength=sigma, kernel=s.kernel, p_void=s.gas_pressure,
+                   cfl=s.cfl, rk=s.rk, order=s.order, spall_strength=sigma, kernel=s.kernel,
                    gas_e_max=filler_e_max(material), alpha_min=s.alpha_eps,
                    alpha_void=1.0 - s.void_alpha)
     sol = BNSolver(cfg, W0)

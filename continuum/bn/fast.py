@@ -4,7 +4,8 @@ Same signatures, same arithmetic (checked against the numpy kernels in
 ``tests/test_bn_kernels.py``); single-threaded (the sweep runs one ξ per core);
 ``cache=True`` keeps the compiled code between processes.
 
-Besides the twins (``rhs``, ``cons_to_prim``, ``relax``, ``max_speed``) this module holds the
+Besides the twins (``rhs``, ``cons_to_prim``, ``floor_mass``, ``relax_velocity``, ``relax_pressure``,
+``relax``, ``max_speed``) this module holds the
 *fused stage* used by :class:`continuum.bn.solver.BNSolver` with ``kernel="numba"``:
 :func:`_stage` does one Runge–Kutta stage in one pass over the rows of the grid. Per row:
 the r faces of the row and the z faces above it (each face once; the faces live in small
@@ -14,7 +15,8 @@ criterion, the energy bookkeeping of floors and filler, and the primitive variab
 new state (written into a padded buffer whose components 9 and 10 are the phase sound
 speeds, so a first-order face does not recompute them) with the CFL rate, the minimum
 intact-solid pressure and a finiteness probe. It performs the same operations on the same
-numbers as cons_to_prim → rhs → axpy → cons_to_prim → relax → cons_to_prim → max_speed
+numbers as cons_to_prim → rhs → axpy → floor_mass → relax_velocity → cons_to_prim →
+relax_pressure → cons_to_prim → max_speed
 (only the order of the sum of the energy diagnostic differs); buffers are allocated once by
 the caller.
 
@@ -98,20 +100,44 @@ def _hllc(rl, unl, utl, pl, rr, unr, utr, pr, g, pinf, al, ar, pI, sc, usesc, cl
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _mix(a, rs, us, cs, p_s, rg, ug, cg, p_g):
+    """Mixture ρ, u, p, frozen c of a face state (continuum.bn.reference._mix)."""
+    ms = a * rs
+    mg = (1.0 - a) * rg
+    r = ms + mg
+    u = (ms * us + mg * ug) / r
+    p = a * p_s + (1.0 - a) * p_g
+    c = math.sqrt((ms * cs * cs + mg * cg * cg) / r)
+    return r, u, p, c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _flux(a_l, rsl, unsl, utsl, psl, rgl, ungl, utgl, pgl, csl, cgl,
-          a_r, rsr, unsr, utsr, psr, rgr, ungr, utgr, pgr, csr, cgr, gs, ps, gg, pg, E):
+          a_r, rsr, unsr, utsr, psr, rgr, ungr, utgr, pgr, csr, cgr, gs, ps, gg, pg, E, relaxed):
     """Face flux from the two states (n: normal, t: tangential velocity; c: sound speeds).
     Returns the phase fluxes times the upwinded interface α (solid mass, normal momentum,
     tangential momentum, energy; the same for the gas), α*, S*_s (u_I) and p_I (the gas-phase
     acoustic interface pressure, continuum.bn.reference.interface_pressure). E: the energies
-    (solid L, e/ρ, gas L, e/ρ, solid R, e/ρ, gas R, e/ρ) of the states (_etot)."""
+    (solid L, e/ρ, gas L, e/ρ, solid R, e/ρ, gas R, e/ρ) of the states (_etot). ``relaxed``:
+    one contact S* and p_I = p* of the mixture HLLC problem for both phases and α
+    (continuum.bn.reference.mixture_contact; the flux of the relaxed model), else the frozen
+    7-equation fluxes (solid jump-condition contact, gas acoustic p_I)."""
     zl = rgl * cgl
     zr = rgr * cgr
-    pI = max((zr * pgl + zl * pgr + zl * zr * (ungl - ungr)) / (zl + zr), -pg * (1.0 - 1e-6))
-    s0, s1, s2, s3, ui = _hllc(rsl, unsl, utsl, psl, rsr, unsr, utsr, psr, gs, ps, a_l, a_r, pI, 0.0, False, csl, csr,
-                               E[0], E[4], E[1], E[5])
+    pIg = max((zr * pgl + zl * pgr + zl * zr * (ungl - ungr)) / (zl + zr), -pg * (1.0 - 1e-6))
+    rl, ul, pl, cl = _mix(a_l, rsl, unsl, csl, psl, rgl, ungl, cgl, pgl)
+    rr, ur, pr, cr = _mix(a_r, rsr, unsr, csr, psr, rgr, ungr, cgr, pgr)
+    sl = min(ul - cl, ur - cr)
+    sr = max(ul + cl, ur + cr)
+    ml = rl * (sl - ul)
+    mr = rr * (sr - ur)
+    sm = (pr - pl + ul * ml - ur * mr) / (ml - mr)
+    pm = pl + ml * (sm - ul)
+    pI = pm if relaxed else pIg
+    s0, s1, s2, s3, ui = _hllc(rsl, unsl, utsl, psl, rsr, unsr, utsr, psr, gs, ps, a_l, a_r, pI, sm, relaxed, csl,
+                               csr, E[0], E[4], E[1], E[5])
     g0, g1, g2, g3, _ = _hllc(rgl, ungl, utgl, pgl, rgr, ungr, utgr, pgr, gg, pg, 1.0 - a_l, 1.0 - a_r, pI, ui,
-                              abs(a_l - a_r) > AJUMP, cgl, cgr, E[2], E[6], E[3], E[7])
+                              relaxed or abs(a_l - a_r) > AJUMP, cgl, cgr, E[2], E[6], E[3], E[7])
     af = a_l if ui >= 0.0 else a_r
     ag = 1.0 - af
     return af * s0, af * s1, af * s2, af * s3, ag * g0, ag * g1, ag * g2, ag * g3, af, ui, pI
@@ -142,7 +168,7 @@ def _rec(Wp, q, jl, il, jr, ir, jm, im, jp, ip):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _face1(Wp, jl, il, jr, ir, ni, ti, havec, gs, ps, gg, pg):
+def _face1(Wp, jl, il, jr, ir, ni, ti, havec, gs, ps, gg, pg, relaxed):
     """First-order face between cells (jl, il) and (jr, ir); sound speeds from Wp[9], Wp[10]
     (``havec``) or computed (the same expression)."""
     if havec:
@@ -165,11 +191,12 @@ def _face1(Wp, jl, il, jr, ir, ni, ti, havec, gs, ps, gg, pg):
     return _flux(Wp[0, jl, il], Wp[1, jl, il], Wp[ni, jl, il], Wp[ti, jl, il], Wp[4, jl, il],
                  Wp[5, jl, il], Wp[ni + 4, jl, il], Wp[ti + 4, jl, il], Wp[8, jl, il], csl, cgl,
                  Wp[0, jr, ir], Wp[1, jr, ir], Wp[ni, jr, ir], Wp[ti, jr, ir], Wp[4, jr, ir],
-                 Wp[5, jr, ir], Wp[ni + 4, jr, ir], Wp[ti + 4, jr, ir], Wp[8, jr, ir], csr, cgr, gs, ps, gg, pg, E)
+                 Wp[5, jr, ir], Wp[ni + 4, jr, ir], Wp[ti + 4, jr, ir], Wp[8, jr, ir], csr, cgr, gs, ps, gg, pg, E,
+                 relaxed)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _face2(Wp, jl, il, jr, ir, jm, im, jp, ip, ni, ti, gs, ps, gg, pg):
+def _face2(Wp, jl, il, jr, ir, jm, im, jp, ip, ni, ti, gs, ps, gg, pg, relaxed):
     """MUSCL face between (jl, il) and (jr, ir); (jm, im) before the left cell, (jp, ip) after
     the right one. A face whose reconstructed states leave the admissible set, or across which
     α jumps (|Δα| > AJUMP), is first order."""
@@ -212,49 +239,50 @@ def _face2(Wp, jl, il, jr, ir, jm, im, jp, ip, ni, ti, gs, ps, gg, pg):
     e5, e6 = _etot(r1, rn, rt, r4, gs, ps)
     e7, e8 = _etot(r5, rgn, rgt, r8, gg, pg)
     return _flux(l0, l1, ln, lt, l4, l5, lgn, lgt, l8, csl, cgl,
-                 r0, r1, rn, rt, r4, r5, rgn, rgt, r8, csr, cgr, gs, ps, gg, pg, (e1, e2, e3, e4, e5, e6, e7, e8))
+                 r0, r1, rn, rt, r4, r5, rgn, rgt, r8, csr, cgr, gs, ps, gg, pg, (e1, e2, e3, e4, e5, e6, e7, e8),
+                 relaxed)
 
 
-def _rfaces_py(Wp, jj, order, havec, gs, ps, gg, pg, F):
+def _rfaces_py(Wp, jj, order, havec, relaxed, gs, ps, gg, pg, F):
     """Faces f = 0..nr of padded row jj (between cells f+1 and f+2) into F (11, nr+1)."""
     n = F.shape[1]
     if order >= 2:
         for f in range(n):
-            o = _face2(Wp, jj, f + 1, jj, f + 2, jj, f, jj, f + 3, 2, 3, gs, ps, gg, pg)
+            o = _face2(Wp, jj, f + 1, jj, f + 2, jj, f, jj, f + 3, 2, 3, gs, ps, gg, pg, relaxed)
             for q in range(11):
                 F[q, f] = o[q]
     elif havec:
         for f in range(n):
-            o = _face1(Wp, jj, f + 1, jj, f + 2, 2, 3, True, gs, ps, gg, pg)
+            o = _face1(Wp, jj, f + 1, jj, f + 2, 2, 3, True, gs, ps, gg, pg, relaxed)
             for q in range(11):
                 F[q, f] = o[q]
     else:
         for f in range(n):
-            o = _face1(Wp, jj, f + 1, jj, f + 2, 2, 3, False, gs, ps, gg, pg)
+            o = _face1(Wp, jj, f + 1, jj, f + 2, 2, 3, False, gs, ps, gg, pg, relaxed)
             for q in range(11):
                 F[q, f] = o[q]
 
 
-def _zfaces_py(Wp, fz, order, havec, gs, ps, gg, pg, F):
+def _zfaces_py(Wp, fz, order, havec, relaxed, gs, ps, gg, pg, F):
     """z faces fz (between padded rows fz+1 and fz+2, i.e. interior rows fz−1 and fz) into F (11, nr)."""
     n = F.shape[1]
     j0 = fz + 1
     if order >= 2:
         for i in range(n):
             ii = i + NG
-            o = _face2(Wp, j0, ii, j0 + 1, ii, j0 - 1, ii, j0 + 2, ii, 3, 2, gs, ps, gg, pg)
+            o = _face2(Wp, j0, ii, j0 + 1, ii, j0 - 1, ii, j0 + 2, ii, 3, 2, gs, ps, gg, pg, relaxed)
             for q in range(11):
                 F[q, i] = o[q]
     elif havec:
         for i in range(n):
             ii = i + NG
-            o = _face1(Wp, j0, ii, j0 + 1, ii, 3, 2, True, gs, ps, gg, pg)
+            o = _face1(Wp, j0, ii, j0 + 1, ii, 3, 2, True, gs, ps, gg, pg, relaxed)
             for q in range(11):
                 F[q, i] = o[q]
     else:
         for i in range(n):
             ii = i + NG
-            o = _face1(Wp, j0, ii, j0 + 1, ii, 3, 2, False, gs, ps, gg, pg)
+            o = _face1(Wp, j0, ii, j0 + 1, ii, 3, 2, False, gs, ps, gg, pg, relaxed)
             for q in range(11):
                 F[q, i] = o[q]
 
@@ -324,9 +352,9 @@ _A2 = "float64[:, ::1]"
 _A1 = "float64[::1]"
 _llvm.set_option("", f"-vectorize-memory-check-threshold={_ALIAS_CHECKS}")
 try:
-    _rfaces = njit(f"void({_A3}, int64, int64, boolean, float64, float64, float64, float64, {_A2})",
+    _rfaces = njit(f"void({_A3}, int64, int64, boolean, boolean, float64, float64, float64, float64, {_A2})",
                    cache=True, error_model="numpy")(_rfaces_py)
-    _zfaces = njit(f"void({_A3}, int64, int64, boolean, float64, float64, float64, float64, {_A2})",
+    _zfaces = njit(f"void({_A3}, int64, int64, boolean, boolean, float64, float64, float64, float64, {_A2})",
                    cache=True, error_model="numpy")(_zfaces_py)
     _divrow = njit(f"void({_A3}, int64, {_A2}, {_A2}, {_A2}, float64, float64, {_A1}, {_A1}, boolean, {_A2})",
                    cache=True, error_model="numpy")(_divrow_py)
@@ -335,16 +363,16 @@ finally:
 
 
 @njit(cache=True, error_model="numpy")
-def _row_rhs(Wp, j, dr, dz, rc, rf, axisym, order, havec, gs, ps, gg, pg, Fr, Fzl, Fzh, D):
+def _row_rhs(Wp, j, dr, dz, rc, rf, axisym, order, havec, relaxed, gs, ps, gg, pg, Fr, Fzl, Fzh, D):
     """dU/dt of interior row j into D; Fzl must hold the row's lower z faces, its upper ones
     are left in Fzh (the next row's lower faces)."""
-    _rfaces(Wp, j + NG, order, havec, gs, ps, gg, pg, Fr)
-    _zfaces(Wp, j + 1, order, havec, gs, ps, gg, pg, Fzh)
+    _rfaces(Wp, j + NG, order, havec, relaxed, gs, ps, gg, pg, Fr)
+    _zfaces(Wp, j + 1, order, havec, relaxed, gs, ps, gg, pg, Fzh)
     _divrow(Wp, j + NG, Fr, Fzl, Fzh, dr, dz, rc, rf, axisym, D)
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg):
+def _rhs(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg, relaxed):
     nz = Wp.shape[1] - 2 * NG
     nr = Wp.shape[2] - 2 * NG
     havec = Wp.shape[0] >= NW
@@ -353,9 +381,9 @@ def _rhs(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg):
     Fzl = np.empty((11, nr))
     Fzh = np.empty((11, nr))
     D = np.empty((9, nr))
-    _zfaces(Wp, 0, order, havec, gs, ps, gg, pg, Fzl)
+    _zfaces(Wp, 0, order, havec, relaxed, gs, ps, gg, pg, Fzl)
     for j in range(nz):
-        _row_rhs(Wp, j, dr, dz, rc, rf, axisym, order, havec, gs, ps, gg, pg, Fr, Fzl, Fzh, D)
+        _row_rhs(Wp, j, dr, dz, rc, rf, axisym, order, havec, relaxed, gs, ps, gg, pg, Fr, Fzl, Fzh, D)
         for q in range(9):
             for i in range(nr):
                 dU[q, j, i] = D[q, i]
@@ -363,10 +391,10 @@ def _rhs(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg):
     return dU
 
 
-def rhs(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg):
+def rhs(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg, relaxed=True):
     return _rhs(np.ascontiguousarray(Wp, dtype=float), float(dr), float(dz), np.ascontiguousarray(rc, dtype=float),
                 np.ascontiguousarray(rf, dtype=float), bool(axisym), int(order),
-                float(gs), float(ps), float(gg), float(pg))
+                float(gs), float(ps), float(gg), float(pg), bool(relaxed))
 
 
 # ---------------------------------------------------------------- pointwise kernels
@@ -421,12 +449,12 @@ def cons_to_prim(U, gs, ps, gg, pg, amin, rho_floor):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _relax_cell(U, j, i, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax, amin):
+def _relax_cell(U, j, i, gs, ps, gg, pg, avoid, sigma, t, tfail, emax, amin):
     """Velocity + pressure relaxation of cell (j, i) in place (``_relax_vals`` on its values);
     returns 1 if it failed now (and sets its failure time)."""
     a, m2, m3, e4, m6, m7, e8, nf = _relax_vals(
         U[0, j, i], U[1, j, i], U[2, j, i], U[3, j, i], U[4, j, i], U[5, j, i], U[6, j, i], U[7, j, i],
-        U[8, j, i], gs, ps, gg, pg, avoid, sigma, tfail[j, i], pvoid, emax, amin)
+        U[8, j, i], gs, ps, gg, pg, avoid, sigma, tfail[j, i], emax, amin)
     U[0, j, i] = a
     U[2, j, i] = m2
     U[3, j, i] = m3
@@ -441,18 +469,76 @@ def _relax_cell(U, j, i, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax, am
 
 
 @njit(cache=True, error_model="numpy")
-def _relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax, amin):
+def _relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, emax, amin):
     nz, nr = U.shape[1], U.shape[2]
     cnt = 0
     for j in range(nz):
         for i in range(nr):
-            cnt += _relax_cell(U, j, i, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax, amin)
+            cnt += _relax_cell(U, j, i, gs, ps, gg, pg, avoid, sigma, t, tfail, emax, amin)
     return cnt
 
 
-def relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax=np.inf, amin=0.0):
+def relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, emax=np.inf, amin=0.0):
     return int(_relax(U, float(gs), float(ps), float(gg), float(pg), float(avoid), float(sigma), float(t), tfail,
-                      float(pvoid), float(emax), float(amin)))
+                      float(emax), float(amin)))
+
+
+@njit(cache=True, error_model="numpy")
+def _floor_mass(U, amin, rho_floor):
+    nz, nr = U.shape[1], U.shape[2]
+    cnt = 0
+    for j in range(nz):
+        for i in range(nr):
+            a = min(max(U[0, j, i], amin), 1.0 - amin)
+            U[0, j, i] = a
+            for b in (1, 5):
+                al = a if b == 1 else 1.0 - a
+                if U[b, j, i] < al * rho_floor:
+                    U[b, j, i] = al * rho_floor
+                    cnt += 1
+    return cnt
+
+
+def floor_mass(U, amin, rho_floor):
+    return int(_floor_mass(U, float(amin), float(rho_floor)))
+
+
+@njit(cache=True, error_model="numpy")
+def _relax_velocity(U):
+    for j in range(U.shape[1]):
+        for i in range(U.shape[2]):
+            (U[2, j, i], U[3, j, i], U[4, j, i], U[6, j, i], U[7, j, i], U[8, j, i]) = _vrelax_vals(
+                U[1, j, i], U[2, j, i], U[3, j, i], U[4, j, i], U[5, j, i], U[6, j, i], U[7, j, i], U[8, j, i])
+
+
+def relax_velocity(U):
+    _relax_velocity(U)
+
+
+@njit(cache=True, error_model="numpy")
+def _relax_pressure(U, gs, ps, gg, pg, avoid, sigma, t, tfail, emax, amin):
+    cnt = 0
+    for j in range(U.shape[1]):
+        for i in range(U.shape[2]):
+            a, m2, m3, e4, m6, m7, e8, nf = _prelax_vals(
+                U[0, j, i], U[1, j, i], U[2, j, i], U[3, j, i], U[4, j, i], U[5, j, i], U[6, j, i], U[7, j, i],
+                U[8, j, i], gs, ps, gg, pg, avoid, sigma, tfail[j, i], emax, amin)
+            U[0, j, i] = a
+            U[2, j, i] = m2
+            U[3, j, i] = m3
+            U[4, j, i] = e4
+            U[6, j, i] = m6
+            U[7, j, i] = m7
+            U[8, j, i] = e8
+            if nf:
+                tfail[j, i] = t
+                cnt += 1
+    return cnt
+
+
+def relax_pressure(U, gs, ps, gg, pg, avoid, sigma, t, tfail, emax=np.inf, amin=0.0):
+    return int(_relax_pressure(U, float(gs), float(ps), float(gg), float(pg), float(avoid), float(sigma), float(t),
+                               tfail, float(emax), float(amin)))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -558,7 +644,7 @@ def _prim_pad(U, gs, ps, gg, pg, amin, rho_floor, dr, dz, avoid, kinds, Wo):
 
 @njit(cache=True, error_model="numpy")
 def _stage(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg, kind, dt, U0, U1, Uo, volr,
-           dorelax, avoid, sigma, t, tfail, pvoid, emax, amin, rho_floor, kinds, Wo, nb, tol):
+           dorelax, avoid, sigma, t, tfail, emax, amin, rho_floor, kinds, Wo, nb, tol):
     """One RK stage: Uo = combination(U0, U1 + dt·L(Wp)) (kind 0: U1 + dt·L; 1: ½U0 + ½(·);
     2: ¾U0 + ¼(·); 3: U0/3 + ⅔(·)), then positivity, relaxation and the primitives of Uo into Wo.
 
@@ -590,12 +676,12 @@ def _stage(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg, kind, dt, U0, U1, 
     # first computed row above the block (its lower face is a block face: rows j0 - order ...
     # j0 + order - 1 are block rows); with no usable block every row is computed
     j0 = nb - order if nb - order >= 2 else 1
-    _zfaces(Wp, 0, order, havec, gs, ps, gg, pg, Fzl)
+    _zfaces(Wp, 0, order, havec, dorelax, gs, ps, gg, pg, Fzl)
     j = 0
     while j < nz:
-        _row_rhs(Wp, j, dr, dz, rc, rf, axisym, order, havec, gs, ps, gg, pg, Fr, Fzl, Fzh, D)
+        _row_rhs(Wp, j, dr, dz, rc, rf, axisym, order, havec, dorelax, gs, ps, gg, pg, Fr, Fzl, Fzh, D)
         n1, nf, n2 = _update_row(j, kind, dt, U0, U1, D, volr, dorelax, gs, ps, gg, pg, avoid, sigma, t, tfail,
-                                 pvoid, emax, amin, rho_floor, dr, dz, Uo, Wo, R)
+                                 emax, amin, rho_floor, dr, dz, Uo, Wo, R)
         m = j0 if j == 0 else 1          # row 0 stands for itself and the copied rows 1 … j0 − 1
         nfix1 += m * n1
         nfail += m * nf
@@ -688,12 +774,9 @@ def _c2p_phase(al, m, mu, mv, E, g, pinf, rho_floor):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _relax_vals(u0, u1, u2, u3, u4, u5, u6, u7, u8, gs, ps, gg, pg, avoid, sigma, tf, pvoid, emax, amin):
-    """Velocity + pressure relaxation (and failure test) of one cell from its conservative values;
-    branch-free (every branch computed, one selected) so that the row loops vectorize. Returns
-    (α, αρu_r,s, αρu_z,s, E_s, αρu_r,g, αρu_z,g, E_g, failed now)."""
-    A1 = (gs - 1.0) / gs
-    A2 = (gg - 1.0) / gg
+def _vrelax_vals(u1, u2, u3, u4, u5, u6, u7, u8):
+    """Velocity relaxation of one cell (continuum.bn.reference.relax_velocity); returns
+    (αρu_r,s, αρu_z,s, E_s, αρu_r,g, αρu_z,g, E_g)."""
     ms = u1
     mg = u5
     m = ms + mg
@@ -705,10 +788,39 @@ def _relax_vals(u0, u1, u2, u3, u4, u5, u6, u7, u8, gs, ps, gg, pg, avoid, sigma
     uz = (u3 + u7) / m
     u4 += ms * (ur * (ur - urs) + uz * (uz - uzs))
     u8 += mg * (ur * (ur - urg) + uz * (uz - uzg))
-    u2 = ms * ur
-    u3 = ms * uz
-    u6 = mg * ur
-    u7 = mg * uz
+    return ms * ur, ms * uz, u4, mg * ur, mg * uz, u8
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _relax_vals(u0, u1, u2, u3, u4, u5, u6, u7, u8, gs, ps, gg, pg, avoid, sigma, tf, emax, amin):
+    """Velocity then pressure relaxation of one cell (_vrelax_vals, _prelax_vals)."""
+    u2, u3, u4, u6, u7, u8 = _vrelax_vals(u1, u2, u3, u4, u5, u6, u7, u8)
+    return _prelax_vals(u0, u1, u2, u3, u4, u5, u6, u7, u8, gs, ps, gg, pg, avoid, sigma, tf, emax, amin)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _increment(zk, pk, pik, zj, pj, pij):
+    """x = p − p_k of the pressure relaxation (continuum.bn.reference._increment)."""
+    d = pj - pk
+    bk = pk + pik
+    qa = zk + zj
+    qb = zk * (pk + pij) + zj * bk - zj * d
+    qc = -zj * d * bk
+    sq = math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))
+    pos = qb > 0.0
+    return -2.0 * qc / (qb + sq if pos else 1.0) if pos else (sq - qb) / (2.0 * qa)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _prelax_vals(u0, u1, u2, u3, u4, u5, u6, u7, u8, gs, ps, gg, pg, avoid, sigma, tf, emax, amin):
+    """Pressure relaxation (and failure test) of one velocity-relaxed cell from its conservative
+    values (continuum.bn.reference.relax_pressure); branch-free (every branch computed, one
+    selected) so that the row loops vectorize. Returns
+    (α, αρu_r,s, αρu_z,s, E_s, αρu_r,g, αρu_z,g, E_g, failed now)."""
+    ms = u1
+    mg = u5
+    ur = u2 / ms
+    uz = u3 / ms
     kin_s = 0.5 * ms * (ur * ur + uz * uz)
     kin_g = 0.5 * mg * (ur * ur + uz * uz)
     a = u0
@@ -720,26 +832,30 @@ def _relax_vals(u0, u1, u2, u3, u4, u5, u6, u7, u8, gs, ps, gg, pg, avoid, sigma
     intact = (1.0 - a) < avoid
     unfailed = not np.isfinite(tf)
     newfail = intact & (p_s < -sigma) & unfailed
-    hold = intact & unfailed & (p_s < pvoid) & (p_s >= -sigma)   # a failed cell never holds tension again
-    # held (intact solid under tension): the gas at the void-seed pressure
-    eg_hold = (1.0 - a) * (pvoid + gg * pg) / (gg - 1.0)
-    filler = emax < np.inf
-    egh = min(eg_hold, egmax)
-    hs = es + kin_s if filler else es + eg - eg_hold + kin_s
-    hg = egh + kin_g if filler else eg_hold + kin_g
-    # pressure relaxation
+    hold = intact & unfailed & (p_s < 0.0) & (p_s >= -sigma)   # a failed cell never holds tension again
+    # held (intact solid under tension, p_s < 0): no pressure relaxation, both phases keep their energy
+    hs = es + kin_s
+    hg = eg + kin_g
+    # pressure relaxation in increments (continuum.bn.reference.relax)
     ag = 1.0 - a
-    qa = 1.0 - a * A1 - ag * A2
-    e1 = es * A1
-    e2 = eg * A2
-    qb = ps + pg - (e1 + a * A1 * pg) - (e2 + ag * A2 * ps)
-    qc = ps * pg - e1 * pg - e2 * ps
-    disc = max(qb * qb - 4.0 * qa * qc, 0.0)
-    p = (-qb + math.sqrt(disc)) / (2.0 * qa)
-    a_new = A1 * (es + p * a) / (p + ps)
-    a_new = min(max(a_new, 0.0), 1.0)
-    es_new = a_new * (p + gs * ps) / (gs - 1.0)
-    eg_new = es + eg - es_new
+    p_g = (gg - 1.0) * eg / ag - gg * pg
+    zs = a / gs
+    zg = ag / gg
+    dp = p_g - p_s
+    xs = _increment(zs, p_s, ps, zg, p_g, pg)
+    xg = _increment(zg, p_g, pg, zs, p_s, ps)
+    gb = abs(xs - dp) < abs(xs)
+    x_s = xg + dp if gb else xs
+    x_g = xg if gb else xs - dp
+    p = p_g + xg if gb else p_s + xs
+    bps = (p_g + ps) + xg if gb else (p_s + ps) + xs
+    bpg = (p_g + pg) + xg if gb else (p_s + pg) + xs
+    da_s = -a * x_s / (gs * bps)
+    da_g = ag * x_g / (gg * bpg)
+    da = da_s if bps >= bpg else da_g
+    a_new = min(max(a + da, 0.0), 1.0)
+    es_new = es - p * (a_new - a)
+    eg_new = eg + p * (a_new - a)
     iso = eg_new > egmax
     qA = (gs - 1.0) * es
     qB = gs * ps - gg * pg
@@ -756,7 +872,7 @@ def _relax_vals(u0, u1, u2, u3, u4, u5, u6, u7, u8, gs, ps, gg, pg, avoid, sigma
     return u0, u2, u3, u4, u6, u7, u8, newfail
 
 
-def _update_row_py(j, kind, dt, U0, U1, D, volr, dorelax, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax,
+def _update_row_py(j, kind, dt, U0, U1, D, volr, dorelax, gs, ps, gg, pg, avoid, sigma, t, tfail, emax,
                    amin, rho_floor, dr, dz, Uo, Wo, R):
     """Cells of interior row j: RK combination of U0, U1 + dt·D into Uo, positivity, relaxation
     and failure, the new primitives (+ sound speeds) into the padded Wo; per cell into R (4, nr):
@@ -796,15 +912,30 @@ def _update_row_py(j, kind, dt, U0, U1, D, volr, dorelax, gs, ps, gg, pg, avoid,
         v7 = Uo[7, j, i]
         v8 = Uo[8, j, i]
         e0 = (v4 + v8) * volr[i]
-        # stage fix: positivity (as cons_to_prim)
+        # stage fix (as floor_mass -> relax_velocity -> cons_to_prim -> relax_pressure when relaxing,
+        # else cons_to_prim): α and mass floors, velocity relaxation, pressure floor, pressure relaxation
         a = min(max(v0, amin), 1.0 - amin)
         v0 = a
+        lo1 = v1 < a * rho_floor
+        lo5 = v5 < (1.0 - a) * rho_floor
+        w1 = a * rho_floor if lo1 else v1
+        w5 = (1.0 - a) * rho_floor if lo5 else v5
+        y2, y3, y4, y6, y7, y8 = _vrelax_vals(w1, v2, v3, v4, w5, v6, v7, v8)
+        v1 = w1 if dorelax else v1
+        v5 = w5 if dorelax else v5
+        v2 = y2 if dorelax else v2
+        v3 = y3 if dorelax else v3
+        v4 = y4 if dorelax else v4
+        v6 = y6 if dorelax else v6
+        v7 = y7 if dorelax else v7
+        v8 = y8 if dorelax else v8
+        nfix1 += (np.int64(lo1) + np.int64(lo5)) if dorelax else np.int64(0)
         v1, v4, _, _, _, _, f1 = _c2p_phase(a, v1, v2, v3, v4, gs, ps, rho_floor)
         v5, v8, _, _, _, _, f2 = _c2p_phase(1.0 - a, v5, v6, v7, v8, gg, pg, rho_floor)
         nfix1 += f1 + f2
         tf = tfail[j, i]
-        x0, x2, x3, x4, x6, x7, x8, nf = _relax_vals(v0, v1, v2, v3, v4, v5, v6, v7, v8, gs, ps, gg, pg, avoid,
-                                                     sigma, tf, pvoid, emax, amin)
+        x0, x2, x3, x4, x6, x7, x8, nf = _prelax_vals(v0, v1, v2, v3, v4, v5, v6, v7, v8, gs, ps, gg, pg, avoid,
+                                                      sigma, tf, emax, amin)
         nf = nf & dorelax
         v0 = x0 if dorelax else v0
         v2 = x2 if dorelax else v2
@@ -866,7 +997,7 @@ _llvm.set_option("", f"-vectorize-memory-check-threshold={_ALIAS_CHECKS_UPD}")
 try:
     _update_row = njit(f"UniTuple(int64, 3)(int64, int64, float64, {_A3}, {_A3}, {_A2}, {_A1}, boolean, float64, "
                        f"float64, float64, float64, float64, float64, float64, {_A2}, float64, float64, float64, "
-                       f"float64, float64, float64, {_A3}, {_A3}, {_A2})",
+                       f"float64, float64, {_A3}, {_A3}, {_A2})",
                        cache=True, error_model="numpy")(_update_row_py)
 finally:
     _llvm.set_option("", f"-vectorize-memory-check-threshold={_ALIAS_CHECKS_DEFAULT}")

@@ -19,7 +19,7 @@ def minmod(a, b):
     return np.where(a * b > 0.0, np.where(np.abs(a) < np.abs(b), a, b), 0.0)
 
 
-def hllc(rl, unl, utl, pl, rr, unr, utr, pr, g, pinf, al, ar, pI, sc=None):
+def hllc(rl, unl, utl, pl, rr, unr, utr, pr, g, pinf, al, ar, pI, sc=None, force=False):
     """HLLC-type flux of one stiffened-gas phase across a volume-fraction jump, per unit α.
 
     Three waves S_L < S* < S_R (Davis estimates S_L = min(u_L − c_L, u_R − c_R),
@@ -34,6 +34,7 @@ def hllc(rl, unl, utl, pl, rr, unr, utr, pr, g, pinf, al, ar, pI, sc=None):
     that also carries α), so that α* and the gas star state always come from the same side
     and the gas volume and mass move together (one contact: u_g = u_s after velocity
     relaxation). The gas star pressures then follow from Rankine–Hugoniot with that S*.
+    ``force``: impose ``sc`` at every face (the relaxed, one-velocity flux of :func:`rhs`).
     Returns (mass, normal momentum, tangential momentum, energy) fluxes and S*.
     """
     cl = np.sqrt(g * (pl + pinf) / rl)
@@ -49,7 +50,7 @@ def hllc(rl, unl, utl, pl, rr, unr, utr, pr, g, pinf, al, ar, pI, sc=None):
     mg = 0.05 * (sr - sl)
     ss = np.minimum(np.maximum(ss, sl + mg), sr - mg)
     if sc is not None:   # imposed contact speed where α jumps; widen the outer waves to contain it
-        use = np.abs(al - ar) > AJUMP
+        use = (np.abs(al - ar) > AJUMP) | force
         ss = np.where(use, sc, ss)
         sl = np.where(use, np.minimum(sl, ss - 0.1 * cl), sl)
         sr = np.where(use, np.maximum(sr, ss + 0.1 * cr), sr)
@@ -92,6 +93,35 @@ def interface_pressure(WL, WR, ni, gs, ps, gg, pg):
     return np.maximum(pI, -pg * (1.0 - 1e-6))
 
 
+def _mix(a, rs, us, cs, p_s, rg, ug, cg, p_g):
+    """Mixture density, velocity, pressure and frozen sound speed of one face state:
+    ρ = α_s ρ_s + α_g ρ_g, u = Σ α_k ρ_k u_k / ρ, p = Σ α_k p_k, c_f² = Σ α_k ρ_k c_k² / ρ."""
+    ms = a * rs
+    mg = (1.0 - a) * rg
+    r = ms + mg
+    u = (ms * us + mg * ug) / r
+    p = a * p_s + (1.0 - a) * p_g
+    c = np.sqrt((ms * cs * cs + mg * cg * cg) / r)
+    return r, u, p, c
+
+
+def mixture_contact(al, rsl, usl, csl, psl, rgl, ugl, cgl, pgl, ar, rsr, usr, csr, psr, rgr, ugr, cgr, pgr):
+    """Contact speed S* and contact pressure p* of the mixture HLLC Riemann problem at a face
+    (the relaxed flux, see :func:`rhs`): Toro (2009) eq. (10.37), (10.36) with the mixture
+    state of :func:`_mix` on each side and Davis bounds S_L = min(u_L − c_L, u_R − c_R),
+    S_R = max(u_L + c_L, u_R + c_R) of the frozen mixture sound speed (c_f ≥ the relaxed,
+    Wood sound speed, so the bounds contain the relaxed waves). S* = u, p* = p when p and u
+    are uniform (whatever α, ρ_k)."""
+    rl, ul, pl, cl = _mix(al, rsl, usl, csl, psl, rgl, ugl, cgl, pgl)
+    rr, ur, pr, cr = _mix(ar, rsr, usr, csr, psr, rgr, ugr, cgr, pgr)
+    sl = np.minimum(ul - cl, ur - cr)
+    sr = np.maximum(ul + cl, ur + cr)
+    ml = rl * (sl - ul)
+    mr = rr * (sr - ur)
+    ss = (pr - pl + ul * ml - ur * mr) / (ml - mr)
+    return ss, pl + ml * (ss - ul)
+
+
 def _faces(Wp, axis, order, gs, ps, gg, pg):
     """Left/right face states along ``axis`` (1 = z, 2 = r) with minmod MUSCL and positivity fallback."""
     n = Wp.shape[axis]
@@ -123,8 +153,13 @@ def _faces(Wp, axis, order, gs, ps, gg, pg):
     return WL, WR
 
 
-def rhs(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg):
-    """dU/dt of the BN model (see :mod:`continuum.bn.solver` for the discretization)."""
+def rhs(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg, relaxed=True):
+    """dU/dt of the BN model (see :mod:`continuum.bn.solver` for the discretization).
+
+    ``relaxed`` (instantaneous velocity and pressure relaxation follows every stage): one
+    contact per face for both phases and the volume fraction, S* and p_I = p* of the mixture
+    HLLC problem (:func:`mixture_contact`). Otherwise (frozen 7-equation fluxes): the solid
+    contact from the BN jump condition with the gas acoustic p_I (:func:`interface_pressure`)."""
     W = Wp[:, NG:-NG, NG:-NG]
     nz, nr = W.shape[1:]
     dU = np.zeros((9, nz, nr))
@@ -140,10 +175,19 @@ def rhs(Wp, dr, dz, rc, rf, axisym, order, gs, ps, gg, pg):
             ni, ti, h = 3, 2, dz
             wf = np.ones((1, 1))
             wc = np.ones((1, 1))
-        pI = interface_pressure(WL, WR, ni, gs, ps, gg, pg)
-        fs = hllc(WL[1], WL[ni], WL[ti], WL[4], WR[1], WR[ni], WR[ti], WR[4], gs, ps, WL[0], WR[0], pI)
+        if relaxed:
+            csl = np.sqrt(gs * (WL[4] + ps) / WL[1])
+            csr = np.sqrt(gs * (WR[4] + ps) / WR[1])
+            cgl = np.sqrt(gg * (WL[8] + pg) / WL[5])
+            cgr = np.sqrt(gg * (WR[8] + pg) / WR[5])
+            sm, pI = mixture_contact(WL[0], WL[1], WL[ni], csl, WL[4], WL[5], WL[ni + 4], cgl, WL[8],
+                                     WR[0], WR[1], WR[ni], csr, WR[4], WR[5], WR[ni + 4], cgr, WR[8])
+        else:
+            sm, pI = None, interface_pressure(WL, WR, ni, gs, ps, gg, pg)
+        fs = hllc(WL[1], WL[ni], WL[ti], WL[4], WR[1], WR[ni], WR[ti], WR[4], gs, ps, WL[0], WR[0], pI,
+                  sm, relaxed)
         fg = hllc(WL[5], WL[ni + 4], WL[ti + 4], WL[8], WR[5], WR[ni + 4], WR[ti + 4], WR[8], gg, pg,
-                  1.0 - WL[0], 1.0 - WR[0], pI, fs[4])
+                  1.0 - WL[0], 1.0 - WR[0], pI, fs[4], relaxed)
         ui = fs[4]
         af = np.where(ui >= 0.0, WL[0], WR[0])
         ag = 1.0 - af
@@ -205,13 +249,78 @@ def cons_to_prim(U, gs, ps, gg, pg, amin, rho_floor):
     return W, nfix
 
 
-def relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax=np.inf, amin=0.0):
-    """Instantaneous velocity then pressure relaxation (in place); returns the number of new failures.
+def floor_mass(U, amin, rho_floor):
+    """α_s into [amin, 1 − amin] and the phase masses up to α_k ρ_floor, in place (the first two
+    floors of :func:`cons_to_prim`, the same operations); returns the number of mass floors."""
+    a = np.clip(U[0], amin, 1.0 - amin)
+    U[0] = a
+    nfix = 0
+    for b, al in ((1, a), (5, 1.0 - a)):
+        m = U[b]
+        low = m < al * rho_floor
+        nfix += int(low.sum())
+        U[b] = np.where(low, al * rho_floor, m)
+    return nfix
+
+
+def relax_velocity(U):
+    """Instantaneous velocity relaxation in place: u = Σ m_k u_k / Σ m_k, each phase gains
+    ½ m_k |u − u_k|² of internal energy (total energy E_k += m_k u·(u − u_k)).
+
+    The solver relaxes the velocities of a stage *before* the pressure floor of
+    :func:`cons_to_prim` acts: the internal energy that the EOS and the floor see is the relaxed
+    one (the momentum a light phase receives at a contact is shared with the other phase by the
+    relaxation; its kinetic energy in the unrelaxed intermediate state may exceed its energy)."""
+    ms, mg = U[1], U[5]
+    m = ms + mg
+    urs, uzs, urg, uzg = U[2] / ms, U[3] / ms, U[6] / mg, U[7] / mg
+    ur = (U[2] + U[6]) / m
+    uz = (U[3] + U[7]) / m
+    U[4] += ms * (ur * (ur - urs) + uz * (uz - uzs))
+    U[8] += mg * (ur * (ur - urg) + uz * (uz - uzg))
+    U[2], U[3], U[6], U[7] = ms * ur, ms * uz, mg * ur, mg * uz
+
+
+def relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, emax=np.inf, amin=0.0):
+    """:func:`relax_velocity` then :func:`relax_pressure` (in place); returns the number of new failures."""
+    relax_velocity(U)
+    return relax_pressure(U, gs, ps, gg, pg, avoid, sigma, t, tfail, emax, amin)
+
+
+def _increment(zk, pk, pik, zj, pj, pij):
+    """x = p − p_k of the pressure relaxation: with z = α/γ, D = p_j − p_k, B = p_k + π_k,
+    z_k (p_k − p)(p + π_j) + z_j (p_j − p)(p + π_k) = 0 is
+    (z_k + z_j) x² + (z_k (p_k + π_j) + z_j B − z_j D) x − z_j D B = 0; its larger root (the one
+    with p > −min π) in the cancellation-free form (x = 0 exactly for D = 0)."""
+    d = pj - pk
+    bk = pk + pik
+    qa = zk + zj
+    qb = zk * (pk + pij) + zj * bk - zj * d
+    qc = -zj * d * bk
+    sq = np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))
+    return np.where(qb > 0.0, -2.0 * qc / np.where(qb > 0.0, qb + sq, 1.0), (sq - qb) / (2.0 * qa))
+
+
+def relax_pressure(U, gs, ps, gg, pg, avoid, sigma, t, tfail, emax=np.inf, amin=0.0):
+    """Instantaneous pressure relaxation of a velocity-relaxed state (in place; see
+    :func:`relax_velocity`); returns the number of new failures.
 
     Velocity: u = Σ m_k u_k / Σ m_k; each phase gains ½ m_k |u − u_k|² of internal energy.
     Pressure (Saurel, Petitpas & Berry 2009 form with p_I = p): e_k = e_k0 − p (v_k − v_k0),
-    Σ α_k = 1 → a quadratic in p. Skipped in *intact solid under tension*: α_g < avoid, never failed, and
-    −σ ≤ p_s < p_void (the solid carries the tension; the gas is held at p_void). A cell whose
+    Σ α_k = 1. With the SG EOS this is δα_k = α_k (p_k − p)/(γ_k (p + π_k)), E_k' = E_k − p δα_k
+    (E_k = α_k ρ_k e_k) and Σ_k α_k (p_k − p)/(γ_k (p + π_k)) = 0, whose one root on
+    p > −min π_k (the left side decreases monotonically there) is found as p = p_s + x from a
+    quadratic in the increment x, in the cancellation-free form; δα is taken from the phase
+    farther from its EOS limit (larger p + π_k). Written in increments, a cell with p_s = p_g is left exactly as it is and the
+    round-off of the dominant phase's energy is never handed to a trace phase (the absolute form
+    α' = f(E_k, p), E_g' = E_s + E_g − E_s' put ε·E_s into E_g: relative errors ε E_s/E_g ~ 1e-8
+    in a 1e-6 gas trace per stage, the seed of the instability of issue #21 problem 3).
+
+    Skipped in *intact solid under tension*: α_g < avoid, never failed, and −σ ≤ p_s < 0 (the
+    solid carries the tension; both phases keep their energies). The criterion has no
+    dimensional constant: α_g < avoid is a volume fraction, tension is the sign of p_s (the
+    former rule, p_s below a fixed 1 kPa, held a gas at 0.1 Pa as "solid under tension" and
+    pinned its trace phase at 1 kPa). A cell whose
     solid pressure drops below −σ fails (spall / cavitation): it relaxes, the void opens,
     ``tfail`` records the time.
 
@@ -232,13 +341,8 @@ def relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax=np.inf, amin=0.
     S = A + B + C. The relaxed α is kept in [amin, 1 − amin].
     """
     ms, mg = U[1], U[5]
-    m = ms + mg
-    urs, uzs, urg, uzg = U[2] / ms, U[3] / ms, U[6] / mg, U[7] / mg
-    ur = (U[2] + U[6]) / m
-    uz = (U[3] + U[7]) / m
-    U[4] += ms * (ur * (ur - urs) + uz * (uz - uzs))
-    U[8] += mg * (ur * (ur - urg) + uz * (uz - uzg))
-    U[2], U[3], U[6], U[7] = ms * ur, ms * uz, mg * ur, mg * uz
+    ur = U[2] / ms      # the common velocity (relax_velocity)
+    uz = U[3] / ms
     kin_s = 0.5 * ms * (ur * ur + uz * uz)
     kin_g = 0.5 * mg * (ur * ur + uz * uz)
     a = U[0]
@@ -250,23 +354,32 @@ def relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax=np.inf, amin=0.
     intact = (1.0 - a) < avoid
     unfailed = ~np.isfinite(tfail)
     newfail = intact & (p_s < -sigma) & unfailed
-    hold = intact & unfailed & (p_s < pvoid) & (p_s >= -sigma)   # a failed cell never holds tension again
+    hold = intact & unfailed & (p_s < 0.0) & (p_s >= -sigma)   # a failed cell never holds tension again
     tfail[newfail] = t
-    A1 = (gs - 1.0) / gs
-    A2 = (gg - 1.0) / gg
     ag = 1.0 - a
-    qa = 1.0 - a * A1 - ag * A2
-    e1 = es * A1
-    e2 = eg * A2
-    qb = ps + pg - (e1 + a * A1 * pg) - (e2 + ag * A2 * ps)
-    qc = ps * pg - e1 * pg - e2 * ps
-    disc = np.maximum(qb * qb - 4.0 * qa * qc, 0.0)
-    p = (-qb + np.sqrt(disc)) / (2.0 * qa)
-    # new volume fractions from v_k(p) = (γ_k − 1)(e_k0 + p v_k0)/(γ_k (p + π_k))
-    a_new = A1 * (es + p * a) / (p + ps)
-    a_new = np.minimum(np.maximum(a_new, 0.0), 1.0)
-    es_new = a_new * (p + gs * ps) / (gs - 1.0)
-    eg_new = es + eg - es_new
+    # Pressure relaxation in increments (see the docstring): p = p_k + x_k from the phase k
+    # whose pressure is nearer the root (so that p + π of a phase near its EOS limit, e.g. a gas
+    # at p → 0 against LiF in tension, keeps its relative precision); δα_k from the phase with
+    # the larger p + π_k (a gas at p = 0 gives 0/0), E_k' = E_k − p δα_k. p_s = p_g gives x = 0, δα = 0 exactly.
+    p_g = (gg - 1.0) * eg / ag - gg * pg
+    zs = a / gs
+    zg = ag / gg
+    dp = p_g - p_s
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs = _increment(zs, p_s, ps, zg, p_g, pg)     # p − p_s
+        xg = _increment(zg, p_g, pg, zs, p_s, ps)     # p − p_g
+        gb = np.abs(xs - dp) < np.abs(xs)             # the root is nearer p_g
+        x_s = np.where(gb, xg + dp, xs)
+        x_g = np.where(gb, xg, xs - dp)
+        p = np.where(gb, p_g + xg, p_s + xs)
+        bps = np.where(gb, (p_g + ps) + xg, (p_s + ps) + xs)   # p + π_s
+        bpg = np.where(gb, (p_g + pg) + xg, (p_s + pg) + xs)   # p + π_g
+        da_s = -a * x_s / (gs * bps)
+        da_g = ag * x_g / (gg * bpg)   # −δα_g
+    da = np.where(bps >= bpg, da_s, da_g)   # from the phase farther from its EOS limit (p + π > 0)
+    a_new = np.minimum(np.maximum(a + da, 0.0), 1.0)
+    es_new = es - p * (a_new - a)
+    eg_new = eg + p * (a_new - a)
     # filler heated above the cap by the relaxation: relax with the filler at its cap
     iso = eg_new > egmax
     qA = (gs - 1.0) * es
@@ -277,15 +390,10 @@ def relax(U, gs, ps, gg, pg, avoid, sigma, t, tfail, pvoid, emax=np.inf, amin=0.
     a_new = np.where(iso, a_iso, a_new)
     es_new = np.where(iso, es, es_new)
     eg_new = np.where(iso, egmax, eg_new)
-    eg_hold = (1.0 - a) * (pvoid + gg * pg) / (gg - 1.0)
     a_new = np.where(hold, a, a_new)
     a_new = np.minimum(np.maximum(a_new, amin), 1.0 - amin)
-    if np.isfinite(emax):   # filler: its energy is not handed to the solid
-        es_new = np.where(hold, es, es_new)
-        eg_new = np.where(hold, np.minimum(eg_hold, egmax), eg_new)
-    else:
-        es_new = np.where(hold, es + eg - eg_hold, es_new)
-        eg_new = np.where(hold, eg_hold, eg_new)
+    es_new = np.where(hold, es, es_new)
+    eg_new = np.where(hold, eg, eg_new)
     U[0] = a_new
     U[4] = es_new + kin_s
     U[8] = eg_new + kin_g

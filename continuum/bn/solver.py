@@ -18,27 +18,37 @@ Discretization (one set of choices, used by both kernels):
   the minmod limiter; a face whose reconstructed state leaves the admissible set
   (α ∉ (0,1), ρ ≤ 0, p ≤ −π) falls back to first order;
 * per-phase HLLC flux (Toro, Spruce & Speares 1994) F_k^HLLC(W_kL, W_kR); the phase flux is
-  α_k* F_k^HLLC, with the interface volume fraction α* = α_L if the solid contact speed
-  S*_s ≥ 0 else α_R — the volume fraction is upwinded at the solid (u_I) contact, which is
-  where the BN nozzling terms live (Schwendeman, Wahle & Kapila 2006; Tokareva & Toro 2010;
-  Lochon et al. 2016). This keeps the phase Riemann problems decoupled (the phase-state jump
-  across the solid contact is neglected, which is exact when p and u are continuous there —
-  the regime the instantaneous relaxation below enforces);
+  α_k* F_k^HLLC, with the interface volume fraction α* = α_L if the contact speed S* ≥ 0
+  else α_R — the volume fraction is upwinded at the contact, where the BN nozzling terms
+  live (Schwendeman, Wahle & Kapila 2006; Tokareva & Toro 2010; Lochon et al. 2016);
+* with relaxation on (the default; every stage ends in instantaneous velocity and pressure
+  relaxation, so the phases share one velocity and one pressure): *one contact per face*.
+  S* and the interface pressure p_I = p* are those of the HLLC problem of the mixture
+  (ρ = Σα_kρ_k, u = Σα_kρ_k u_k/ρ, p = Σα_k p_k, frozen sound speed c_f² = Σα_kρ_k c_k²/ρ;
+  :func:`continuum.bn.reference.mixture_contact`), and every phase's HLLC takes that S*
+  (its star states from Rankine–Hugoniot across its own outer waves). Volume, mass,
+  momentum and energy of each phase so cross a face at the same speed, and a trace phase
+  at an interface is pushed by the contact pressure of the mixture. (The earlier choice —
+  the solid's contact from the BN jump condition, the gas's own contact away from α jumps,
+  p_I the gas-phase acoustic pressure — let a trace solid in gas move α at a speed the gas
+  did not share, which grew a uniform-p, u LiF slab in air exponentially, and pushed a
+  condensed phase with the pressure of the trace gas it contains: gas-driven tubes blew up
+  in one step; issue #21.) Without relaxation the frozen 7-equation fluxes are kept: the
+  solid contact from the BN jump condition, p_I the gas acoustic pressure
+  (:func:`continuum.bn.reference.interface_pressure`);
 * the non-conservative products use the *same* interface α*: p_I ∇α ≈ p_I,i Dα with
   Dα = (r⁺α*⁺ − r⁻α*⁻)/(r_i Δr) − α_i/r_i (axisymmetric) or (α*⁺ − α*⁻)/Δx (planar), and
-  u_I·∇α_s ≈ [u*⁺(α*⁺ − α_i) + u*⁻(α_i − α*⁻)]/Δx with u* = S*_s. With these choices a
+  u_I·∇α_s ≈ [u*⁺(α*⁺ − α_i) + u*⁻(α_i − α*⁻)]/Δx with u* = S*. With these choices a
   uniform p, u is preserved exactly across any α (and ρ) jump, and Σ_k of the nozzling terms
   is identically zero, so total mass, momentum and energy are conserved to round-off;
-* p_I at a face is the gas-phase acoustic interface pressure (Baer & Nunziato's p_I = p_g
-  at the face, :func:`continuum.bn.reference.interface_pressure`): the solid sees the gas /
-  void pressure at an interface and the gas is driven by its own pressure gradient only;
 * SSP-RK2 (Heun) or SSP-RK3 (Shu & Osher 1988) in time, CFL on max(|u|+c) of the phases
   with α_k > ATRACE (a trace phase's fluxes are α-weighted and negligible);
-* after every stage: positivity (α_s ∈ [ε, 1−ε], ρ_k ≥ floor, p_k above −π_k; every action
-  counted in ``n_fixes``), then instantaneous velocity and pressure relaxation
-  (:func:`continuum.bn.reference.relax`) with the spall / cavitation criterion: an intact
-  solid cell (α_g < ``alpha_void``) carries tension down to −σ; below −σ it fails and the
-  void opens by pressure relaxation. With ``gas_e_max`` < inf the gas is a void filler whose
+* after every stage: α_s ∈ [ε, 1−ε] and ρ_k ≥ floor, instantaneous velocity relaxation,
+  then p_k above −π_k (on the velocity-relaxed internal energy; every floor counted in
+  ``n_fixes``), then pressure relaxation (:func:`continuum.bn.reference.relax_pressure`,
+  in increments, exact for p_s = p_g) with the spall / cavitation criterion: an intact
+  solid cell (α_g < ``alpha_void``) carries tension (p_s < 0) down to −σ; below −σ it
+  fails and the void opens by pressure relaxation. With ``gas_e_max`` < inf the gas is a void filler whose
   excess heat is removed in LiF-bearing cells (see :func:`continuum.bn.reference.relax`); the
   net energy taken out by floors and filler thermostat is accumulated in ``e_filler_removed``.
 
@@ -90,7 +100,6 @@ class BNConfig:
     spall_strength: float = np.inf   # Pa; inf: the intact solid never fails
     alpha_void: float = 1e-3         # void fraction below which a solid cell counts as intact
     alpha_min: float = 1e-9          # ε of the positivity clip
-    p_void: float = 1e3              # Pa, pressure of the void seeds in intact solid under tension
     rho_floor: float = 1e-6          # kg/m3 (a phase density never drops below this)
     gas_e_max: float = np.inf        # J/kg, cap of the gas specific internal energy (void filler; see relax)
     kernel: str = "numba"
@@ -207,6 +216,7 @@ class BNSolver:
         self._pend_pmin = np.inf
         self._finite = True
         self._nb = 0          # rows of the z-invariant block (fused path), set by _refresh
+        self._Wc = None       # composed path: (U, its primitives) at the end of a step
 
     @property
     def U(self):
@@ -216,12 +226,18 @@ class BNSolver:
     def U(self, value):
         self._U = value
         self._wcur = None     # the cached primitives no longer describe U
+        self._Wc = None
 
     def invalidate(self):
-        """Call after changing ``U`` in place (the fused path caches prim(U))."""
+        """Call after changing ``U`` in place (both paths cache prim(U))."""
         self._wcur = None
+        self._Wc = None
 
     # ---- kernels behind one interface
+    def _cached(self):
+        """Composed path: the primitives stored at the end of the last step describe U."""
+        return self._Wc is not None and np.array_equal(self._Wc[0], self._U)
+
     def prim(self, U=None):
         """Primitive variables (9, nz, nr) of ``U`` (default: the state) and the number of
         positivity fixes applied to it (``U`` is corrected in place where a floor acts)."""
@@ -229,6 +245,8 @@ class BNSolver:
             if self._wcur is None:
                 self._refresh()
             return self._Wbuf[self._wcur][:NEQ, NG:-NG, NG:-NG].copy(), self._pend_fix
+        if U is None and self._cached():
+            return self._Wc[1].copy(), self._pend_fix
         U = self.U if U is None else U
         W, nfix = self._k.cons_to_prim(U, *self._g, self.cfg.alpha_min, self.cfg.rho_floor)
         return W, nfix
@@ -248,24 +266,25 @@ class BNSolver:
     def rhs(self, W):
         self.n_rhs += 1
         Wp = pad(W, self.cfg.bc)
-        return self._k.rhs(Wp, self.dr, self.dz, self.rc, self.rf, self.cfg.axisym, self.cfg.order, *self._g)
-
-    def _relax(self, U, t):
-        c = self.cfg
-        if c.relax_velocity or c.relax_pressure:
-            if c.relax_velocity and c.relax_pressure:
-                self.n_fail += self._k.relax(U, *self._g, c.alpha_void, c.spall_strength, t, self.tfail, c.p_void,
-                                              c.gas_e_max, c.alpha_min)
-            elif c.relax_velocity:
-                raise NotImplementedError("velocity-only relaxation is not offered")
-            else:
-                raise NotImplementedError("pressure-only relaxation is not offered")
+        return self._k.rhs(Wp, self.dr, self.dz, self.rc, self.rf, self.cfg.axisym, self.cfg.order, *self._g,
+                           self.cfg.relax_velocity and self.cfg.relax_pressure)
 
     def _stage_fix(self, U, t):
+        """Floors and relaxation of a stage: α and mass floors, velocity relaxation, the pressure
+        floor (on the velocity-relaxed internal energy), pressure relaxation (the fused kernel
+        does the same operations, continuum.bn.fast._update_row)."""
         e0 = float(np.sum((U[4] + U[8]) * self._vol))
+        c = self.cfg
+        if c.relax_velocity != c.relax_pressure:
+            raise NotImplementedError("velocity-only or pressure-only relaxation is not offered")
+        if c.relax_velocity:
+            self.n_fixes += self._k.floor_mass(U, c.alpha_min, c.rho_floor)
+            self._k.relax_velocity(U)
         _, nfix = self.prim(U)
         self.n_fixes += nfix
-        self._relax(U, t)
+        if c.relax_velocity:
+            self.n_fail += self._k.relax_pressure(U, *self._g, c.alpha_void, c.spall_strength, t, self.tfail,
+                                                  c.gas_e_max, c.alpha_min)
         # net energy taken out by the positivity floors and the filler thermostat (J per radian
         # in (r, z), J/m in planar); exactly 0 when neither acts
         self.e_filler_removed += e0 - float(np.sum((U[4] + U[8]) * self._vol))
@@ -331,7 +350,7 @@ class BNSolver:
             nf1, nfail, erem, nf2, rate, pmin, fin, self._nb = fast._stage(
                 self._Wbuf[w], self.dr, self.dz, self.rc, self.rf, c.axisym, c.order, *self._g, kind, dt,
                 U0, U1, Uo, self._volr, c.relax_velocity, c.alpha_void, c.spall_strength, ts, self.tfail,
-                c.p_void, c.gas_e_max, c.alpha_min, c.rho_floor, self._kinds, self._Wbuf[1 - w],
+                c.gas_e_max, c.alpha_min, c.rho_floor, self._kinds, self._Wbuf[1 - w],
                 self._nb, c.z_block_tol or 0.0)
             w = 1 - w
             self.n_rhs += 1
@@ -352,8 +371,12 @@ class BNSolver:
         """Advance one time step (CFL-limited, at most ``dt_max``); returns dt."""
         if self._fused:
             return self._step_fused(dt_max)
-        W, nfix = self.prim()
-        self.n_fixes += nfix
+        if self._cached():   # the primitives of the last step's end
+            W, nfix = self._Wc[1], 0
+        else:
+            W, nfix = self.prim()
+        self.n_fixes += nfix + self._pend_fix
+        self._pend_fix = 0
         ps = W[4][W[0] > 1.0 - self.cfg.alpha_void]
         if ps.size:
             self.p_min_solid = min(self.p_min_solid, float(ps.min()))
@@ -383,6 +406,10 @@ class BNSolver:
             self.U = U1
         else:
             raise ValueError("rk must be 1, 2 or 3")
+        # the floors of the new state's primitives act on U now and these primitives start the
+        # next step (as in the fused stage); the floors are counted with the next step, as there
+        Wn, self._pend_fix = self.prim(self.U)
+        self._Wc = (self._U.copy(), Wn)   # a copy: U may be changed in place
         self.t = t1
         self.nsteps += 1
         return dt

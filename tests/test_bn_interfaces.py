@@ -1,0 +1,178 @@
+"""The BN solver at two-material interfaces (issue #21), against exact solutions.
+
+* Abgrall criterion: a stiffened-gas LiF slab in ideal gas at uniform p, u (periodic) keeps p
+  and u uniform to round-off for 1000 steps, in both kernels;
+* gas-driven waves: air at high pressure against water and against LiF, and two identical
+  ideal gases with a volume-fraction jump, converge to the exact Riemann solution
+  (continuum.bn.exact) with no overshoot;
+* relax() has no dimensional constant: a uniform gas at 0.1 Pa stays as it is, and a
+  single-phase problem gives the same mixture whatever the split of the phases.
+
+EOS: LiF γ = 2.68, π = 3.1057e10 Pa ([bn] of continuum/data/lif.toml); air γ = 1.4; water
+γ = 4.4, π = 6e8 Pa (Saurel & Abgrall 1999, JCP 150, 425).
+"""
+import numpy as np
+import pytest
+
+from continuum.bn import BNConfig, BNSolver, StiffenedGas, mixture
+from continuum.bn.exact import sample, star_state
+
+AIR = StiffenedGas(1.4, 0.0)
+WATER = StiffenedGas(4.4, 6.0e8)
+LIF = StiffenedGas(2.68, 3.1057e10)
+OUT = {"r_lo": "outflow", "r_hi": "outflow", "z_lo": "outflow", "z_hi": "outflow"}
+PER = {"r_lo": "periodic", "r_hi": "periodic", "z_lo": "outflow", "z_hi": "outflow"}
+
+
+def _tube(n, a, rho_s, rho_g, p, u, eos_s, eos_g, bc, kernel="numba", L=1.0):
+    cfg = BNConfig(nr=n, nz=1, r_lo=0.0, r_hi=L, z_lo=0.0, z_hi=1.0, eos_s=eos_s, eos_g=eos_g, axisym=False,
+                   bc=dict(bc), kernel=kernel)
+    W = np.zeros((9, 1, n))
+    W[0], W[1], W[5] = a, rho_s, rho_g
+    W[2] = W[6] = u
+    W[4] = W[8] = p
+    return BNSolver(cfg, W)
+
+
+@pytest.mark.parametrize("kernel", ["reference", "numba"])
+def test_abgrall_lif_slab_in_gas_stays_uniform(kernel):
+    # issue #21 problem 3 (grew 1.9e-10 -> 0.30 over 800 steps). Uniform p = 1 GPa, u = 500 m/s,
+    # LiF slab (α_s = 1 − 1e-6) in air (α_s = 1e-6), 100 cells, periodic, MUSCL, SSP-RK2.
+    n = 100
+    x = (np.arange(n) + 0.5) / n
+    slab = (x > 0.3) & (x < 0.7)
+    s = _tube(n, np.where(slab, 1 - 1e-6, 1e-6), 2640.0, 1.2, 1e9, 500.0, LIF, AIR, PER, kernel, L=1e-3)
+    for _ in range(1000):
+        s.step()
+    W, _ = s.prim()
+    rho, p, u, _ = mixture(W)
+    assert np.max(np.abs(W[0] - 0.5)) > 0.4            # the slab is still there (smeared, not gone)
+    # mixture p, u: round-off of the total-energy scheme (measured 4.6e-14, 3.3e-14)
+    assert np.max(np.abs(p / 1e9 - 1)) < 1e-12
+    assert np.max(np.abs(u / 500 - 1)) < 1e-12
+    assert np.max(np.abs(W[2] / 500 - 1)) < 1e-12 and np.max(np.abs(W[6] / 500 - 1)) < 1e-12
+    # each phase's own pressure: the trace phase's p = (γ−1)(αE)/α − γπ carries the round-off of
+    # α_g = 1 − α_s (ε = 2.2e-16 of 1) relative to α_g = 1e-6, i.e. a bound ~ ε/α_min = 2.2e-10
+    # (measured: solid 6e-14, trace gas in the slab 7.5e-11)
+    assert np.max(np.abs(W[4] / 1e9 - 1)) < 1e-12
+    assert np.max(np.abs(W[8] / 1e9 - 1)) < 2.2e-10
+
+
+def _riemann(n, left, right, eos_l, eos_r, t, kernel="numba", eps=1e-6, x0=0.5):
+    """Material-interface Riemann problem: phase g (eos_l = AIR) on the left, phase s on the right
+    (or a uniform split for identical gases); returns x, W, solver."""
+    x = (np.arange(n) + 0.5) / n
+    xl = x < x0
+    a = np.where(xl, eps, 1 - eps)
+    cfg = BNConfig(nr=n, nz=1, r_lo=0.0, r_hi=1.0, z_lo=0.0, z_hi=1.0, eos_s=eos_r, eos_g=eos_l, axisym=False,
+                   bc=dict(OUT), kernel=kernel)
+    W = np.zeros((9, 1, n))
+    W[0] = a
+    W[1] = right[0]
+    W[5] = left[0]
+    W[4] = W[8] = np.where(xl, left[2], right[2])
+    s = BNSolver(cfg, W)
+    s.run(t)
+    Wf, _ = s.prim()
+    return x, Wf, s
+
+
+def _l1(x, W, t, left, right, eos_l, eos_r, x0=0.5):
+    rho, p, u, _ = mixture(W)
+    re, ue, pe, _ = sample(x, t, x0, left, right, eos_l, eos_r)
+    return (np.mean(np.abs(rho[0] - re)) / np.max(re), np.mean(np.abs(p[0] - pe)) / np.max(pe),
+            np.mean(np.abs(u[0] - ue)) / np.max(np.abs(ue)), p.max() / max(left[2], right[2]))
+
+
+GAS_DRIVEN = {
+    # air at 1 GPa (50 kg/m3) drives water at 1 bar: p* = 0.899 GPa, u* = 399 m/s
+    "air->water": ((50.0, 0.0, 1e9), (1000.0, 0.0, 1e5), AIR, WATER, 2.5e-5),
+    # air at 1 GPa drives LiF at 1 bar: p* = 0.983 GPa, u* = 65.6 m/s
+    "air->LiF": ((50.0, 0.0, 1e9), (2640.0, 0.0, 1e5), AIR, LIF, 1.5e-5),
+}
+
+
+@pytest.mark.parametrize("case", sorted(GAS_DRIVEN))
+def test_gas_driven_tube_converges_to_exact(case):
+    # issue #21 problem 1: these exploded in one step (max p 5e2 ... 1.4e6 x the driving pressure)
+    left, right, el, er, t = GAS_DRIVEN[case]
+    ns = (100, 200, 400)
+    errs = []
+    for n in ns:
+        x, W, s = _riemann(n, left, right, el, er, t)
+        errs.append(_l1(x, W, t, left, right, el, er))
+        assert s.n_fixes == 0
+    e_rho, e_p, e_u, pmax = (np.array(v) for v in zip(*errs))
+    order_p = -np.polyfit(np.log(ns), np.log(e_p), 1)[0]
+    order_u = -np.polyfit(np.log(ns), np.log(e_u), 1)[0]
+    print(case, "L1 rho", e_rho, "p", e_p, "u", e_u, "orders p, u", order_p, order_u, "max p / p_drive", pmax)
+    assert np.all(pmax < 1.02)                           # no overshoot of the driving pressure
+    assert np.all(np.diff(e_p) < 0) and np.all(np.diff(e_u) < 0)
+    assert order_p > 0.6 and order_u > 0.6
+    assert e_p[-1] < 0.015 and e_u[-1] < 0.015
+
+
+def test_identical_gases_with_volume_fraction_jump_are_sod():
+    # issue #21 problem 1: two identical ideal gases with an α jump gave 400x overshoot. Sod's
+    # states in both phases, α = 0.3 | 0.7: the mixture is Sod's single-gas solution.
+    left, right = (1.0, 0.0, 1.0), (0.125, 0.0, 0.1)
+    ns = (100, 200, 400)
+    errs = []
+    for n in ns:
+        x = (np.arange(n) + 0.5) / n
+        xl = x < 0.5
+        cfg = BNConfig(nr=n, nz=1, r_lo=0.0, r_hi=1.0, z_lo=0.0, z_hi=1.0, eos_s=AIR, eos_g=AIR, axisym=False,
+                       bc=dict(OUT))
+        W = np.zeros((9, 1, n))
+        W[0] = np.where(xl, 0.3, 0.7)
+        for b in (1, 5):
+            W[b] = np.where(xl, left[0], right[0])
+            W[b + 3] = np.where(xl, left[2], right[2])
+        s = BNSolver(cfg, W)
+        s.run(0.2)
+        Wf, _ = s.prim()
+        errs.append(_l1(x, Wf, 0.2, left, right, AIR, AIR))
+    e_rho, e_p, e_u, pmax = (np.array(v) for v in zip(*errs))
+    order = -np.polyfit(np.log(ns), np.log(e_rho), 1)[0]
+    print("identical gases: L1 rho", e_rho, "p", e_p, "u", e_u, "order", order, "max p", pmax)
+    assert np.all(pmax < 1.0 + 1e-9)
+    assert np.all(np.diff(e_rho) < 0) and order > 0.6
+    assert e_rho[-1] < 0.01 and e_p[-1] < 0.01
+
+
+def test_uniform_gas_at_a_tenth_of_a_pascal_stays_as_it_is():
+    # issue #21 problem 4: relax() held any cell with α_g < 1e-3 and p_s < 1 kPa as "solid under
+    # tension" and pinned its gas at 1 kPa (p_s = 0.09999, p_g = 1000 after one step)
+    n = 20
+    s = _tube(n, 1 - 1e-6, 1e-6, 1e-6, 0.1, 0.0, AIR, AIR, PER)
+    for _ in range(20):
+        s.step()
+    W, _ = s.prim()
+    assert np.max(np.abs(W[4] / 0.1 - 1)) < 1e-13 and np.max(np.abs(W[8] / 0.1 - 1)) < 1e-13
+    assert np.max(np.abs(W[0] - (1 - 1e-6))) < 1e-15
+
+
+def test_single_phase_result_independent_of_the_phase_split():
+    # issue #21 problem 4: the same gas in both phases, Sod, split α_s = 1 − 1e-6, 0.5, 0.2:
+    # the mixture agrees to round-off (the split differed by 1e-6 in ρ)
+    left, right = (1.0, 0.0, 1.0), (0.125, 0.0, 0.1)
+    n = 200
+    x = (np.arange(n) + 0.5) / n
+    out = []
+    for a in (1 - 1e-6, 0.5, 0.2):
+        cfg = BNConfig(nr=n, nz=1, r_lo=0.0, r_hi=1.0, z_lo=0.0, z_hi=1.0, eos_s=AIR, eos_g=AIR, axisym=False,
+                       bc=dict(OUT))
+        W = np.zeros((9, 1, n))
+        W[0] = a
+        for b in (1, 5):
+            W[b] = np.where(x < 0.5, left[0], right[0])
+            W[b + 3] = np.where(x < 0.5, left[2], right[2])
+        s = BNSolver(cfg, W)
+        for _ in range(150):
+            s.step()
+        Wf, _ = s.prim()
+        out.append(np.array(mixture(Wf)[:3]))
+    for o in out[1:]:
+        d = np.max(np.abs(o - out[0]), axis=(1, 2)) / np.max(np.abs(out[0]), axis=(1, 2))
+        print("split difference rho, p, u:", d)
+        assert np.all(d < 1e-12)
