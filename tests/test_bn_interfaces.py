@@ -5,6 +5,7 @@
 * gas-driven waves: air at high pressure against water and against LiF, and two identical
   ideal gases with a volume-fraction jump, converge to the exact Riemann solution
   (continuum.bn.exact) with no overshoot;
+* the water–air contact stays a few cells wide (THINC in α at interface faces);
 * relax() has no dimensional constant: a uniform gas at 0.1 Pa stays as it is, and a
   single-phase problem gives the same mixture whatever the split of the phases.
 
@@ -113,31 +114,51 @@ def test_gas_driven_tube_converges_to_exact(case):
 
 
 def test_identical_gases_with_volume_fraction_jump_are_sod():
-    # issue #21 problem 1: two identical ideal gases with an α jump gave 400x overshoot. Sod's
-    # states in both phases, α = 0.3 | 0.7: the mixture is Sod's single-gas solution.
+    # issue #21 problem 1: two identical ideal gases, the driving one in phase g (α_g = 1 − 1e-6)
+    # against phase s (α_s = 1 − 1e-6), Sod's states: the mixture is Sod's single-gas solution
+    # (was: 1.35–1.57 x overshoot, L1(p) 0.4 not converging, hundreds of positivity fixes)
     left, right = (1.0, 0.0, 1.0), (0.125, 0.0, 0.1)
     ns = (100, 200, 400)
     errs = []
     for n in ns:
-        x = (np.arange(n) + 0.5) / n
-        xl = x < 0.5
-        cfg = BNConfig(nr=n, nz=1, r_lo=0.0, r_hi=1.0, z_lo=0.0, z_hi=1.0, eos_s=AIR, eos_g=AIR, axisym=False,
+        x, W, s = _riemann(n, left, right, AIR, AIR, 0.2)
+        errs.append(_l1(x, W, 0.2, left, right, AIR, AIR))
+        assert s.n_fixes == 0
+    e_rho, e_p, e_u, pmax = (np.array(v) for v in zip(*errs))
+    order = -np.polyfit(np.log(ns), np.log(e_p), 1)[0]
+    print("identical gases: L1 rho", e_rho, "p", e_p, "u", e_u, "order", order, "max p", pmax)
+    # measured at 100/200/400: L1(p) 6.5e-3, 3.2e-3, 1.6e-3 (order 1.0)
+    assert np.all(pmax < 1.0 + 1e-9)
+    assert np.all(np.diff(e_p) < 0) and order > 0.8
+    assert e_rho[-1] < 0.004 and e_p[-1] < 0.004
+
+
+def test_water_air_interface_stays_sharp():
+    # issue #21 problem 5: the water–air contact of the Saurel & Abgrall (1999) tube smeared like
+    # first order, 26 cells (5–95 % of α) at 800 and 60 at 3200; THINC in α at the interface
+    # faces (continuum.bn.reference.thinc): measured 3 and 2 cells, L1(ρ)/1000 1.3e-3, 3.0e-4
+    L, x0, t = 1.0, 0.7, 229e-6
+    wl, ar = (1000.0, 0.0, 1e9), (50.0, 0.0, 1e5)
+    for n, wmax, emax in ((800, 4, 2e-3), (3200, 4, 5e-4)):
+        x = (np.arange(n) + 0.5) * L / n
+        cfg = BNConfig(nr=n, nz=1, r_lo=0.0, r_hi=L, z_lo=0.0, z_hi=1.0, eos_s=WATER, eos_g=AIR, axisym=False,
                        bc=dict(OUT))
         W = np.zeros((9, 1, n))
-        W[0] = np.where(xl, 0.3, 0.7)
-        for b in (1, 5):
-            W[b] = np.where(xl, left[0], right[0])
-            W[b + 3] = np.where(xl, left[2], right[2])
+        lft = x < x0
+        W[0] = np.where(lft, 1 - 1e-6, 1e-6)
+        W[1] = np.where(lft, 1000.0, 1000.0)
+        W[5] = 50.0
+        W[4] = W[8] = np.where(lft, 1e9, 1e5)
         s = BNSolver(cfg, W)
-        s.run(0.2)
+        s.run(t)
         Wf, _ = s.prim()
-        errs.append(_l1(x, Wf, 0.2, left, right, AIR, AIR))
-    e_rho, e_p, e_u, pmax = (np.array(v) for v in zip(*errs))
-    order = -np.polyfit(np.log(ns), np.log(e_rho), 1)[0]
-    print("identical gases: L1 rho", e_rho, "p", e_p, "u", e_u, "order", order, "max p", pmax)
-    assert np.all(pmax < 1.0 + 1e-9)
-    assert np.all(np.diff(e_rho) < 0) and order > 0.6
-    assert e_rho[-1] < 0.01 and e_p[-1] < 0.01
+        a = Wf[0, 0]
+        width = int(np.sum((a > 0.05) & (a < 0.95)))
+        rho_ex, _, _, _ = sample(x, t, x0, wl, ar, WATER, AIR)
+        rho = a * Wf[1, 0] + (1 - a) * Wf[5, 0]
+        e = np.mean(np.abs(rho - rho_ex)) / 1000.0
+        print(n, "interface width", width, "cells; L1(rho)/1000", e)
+        assert width <= wmax and e < emax
 
 
 def test_uniform_gas_at_a_tenth_of_a_pascal_stays_as_it_is():

@@ -73,8 +73,8 @@ def test_water_air_shock_tube_converges_to_exact():
     e_rho = [e[0] for e in errs]
     e_p = [e[1] for e in errs]
     print("water-air L1 rho/1000:", e_rho, "p/1e9:", e_p, slope(ns, e_rho), slope(ns, e_p))
-    # measured (400 cells): L1(rho)/1000 = 6.2e-3, L1(p)/1e9 = 2.9e-3; orders 0.7 (rho; the
-    # smeared water-air contact dominates) and 0.9 (p)
+    # measured (400 cells): L1(rho)/1000 = 2.3e-3, L1(p)/1e9 = 2.3e-3; orders 0.9 (rho; THINC
+    # keeps the water-air contact 2-3 cells wide; 6.2e-3 and 0.7 before) and 1.0 (p)
     assert e_rho[-1] < 8e-3 and e_p[-1] < 4e-3
     assert slope(ns, e_rho) > 0.5 and slope(ns, e_p) > 0.7
 

@@ -36,6 +36,9 @@ from numba import njit
 NG = 2
 ATRACE = 0.05  # as continuum.bn.reference.ATRACE
 AJUMP = 1e-3  # as continuum.bn.reference.AJUMP
+THINC_BETA = 1.6   # as continuum.bn.reference.THINC_BETA
+THINC_TB = math.tanh(THINC_BETA)
+THINC_CB = math.cosh(THINC_BETA)
 NW = 15       # components of the padded primitive buffer of the fused stage: 9 primitives, c_s, c_g,
               # e_s, e_g (total energy densities), e_s/ρ_s, e_g/ρ_g (see _etot)
 BC_CODE = {"axis": 0, "wall": 1, "outflow": 2, "periodic": 3}
@@ -196,6 +199,20 @@ def _face1(Wp, jl, il, jr, ir, ni, ti, havec, gs, ps, gg, pg, relaxed):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _thinc(am, a0, ap):
+    """THINC face values (right, left) of α in a cell (continuum.bn.reference.thinc)."""
+    lo = min(am, ap)
+    d = abs(ap - am)
+    th = 1.0 if ap >= am else -1.0
+    mono = (ap - a0) * (a0 - am) > 0.0
+    c = (a0 - lo) / (d if mono else 1.0) if mono else 0.5
+    A = (math.exp(th * THINC_BETA * (2.0 * c - 1.0)) / THINC_CB - 1.0) / THINC_TB
+    right = lo + 0.5 * d * (1.0 + th * (THINC_TB + A) / (1.0 + A * THINC_TB))
+    left = lo + 0.5 * d * (1.0 + th * A)
+    return (right if mono else a0), (left if mono else a0)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _face2(Wp, jl, il, jr, ir, jm, im, jp, ip, ni, ti, gs, ps, gg, pg, relaxed):
     """MUSCL face between (jl, il) and (jr, ir); (jm, im) before the left cell, (jp, ip) after
     the right one. A face whose reconstructed states leave the admissible set, or across which
@@ -230,6 +247,11 @@ def _face2(Wp, jl, il, jr, ir, jm, im, jp, ip, ni, ti, gs, ps, gg, pg, relaxed):
     rgn = dgn if bad else rgn
     rgt = dgt if bad else rgt
     r8 = d8 if bad else r8
+    jump = abs(d0 - c0) > AJUMP     # a material interface: α from THINC, the phase states first order
+    tr, _ = _thinc(Wp[0, jm, im], c0, d0)
+    _, tl = _thinc(c0, d0, Wp[0, jp, ip])
+    l0 = tr if jump else l0
+    r0 = tl if jump else r0
     csl = math.sqrt(gs * (l4 + ps) / l1)
     csr = math.sqrt(gs * (r4 + ps) / r1)
     cgl = math.sqrt(gg * (l8 + pg) / l5)

@@ -8,10 +8,15 @@ every side.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 NG = 2  # ghost layers (MUSCL needs two)
 ATRACE = 0.05  # volume fraction below which a phase does not limit the time step
+THINC_BETA = 1.6   # THINC steepness β (Sun, Inaba & Xiao 2016, JCP 323, 1: β = 1.6)
+THINC_TB = math.tanh(THINC_BETA)
+THINC_CB = math.cosh(THINC_BETA)
 AJUMP = 1e-3  # |Δα| across a face above which the face is first order
 
 
@@ -122,8 +127,28 @@ def mixture_contact(al, rsl, usl, csl, psl, rgl, ugl, cgl, pgl, ar, rsr, usr, cs
     return ss, pl + ml * (ss - ul)
 
 
+def thinc(am, a0, ap):
+    """THINC face values (right face, left face) of the volume fraction in a cell with value a0
+    between neighbours am, ap (Xiao, Honma & Kono 2005, Int. J. Numer. Meth. Fluids 48, 1023;
+    the form of Sun, Inaba & Xiao 2016, JCP 323, 1, eqs. (10)–(12)): a tanh step of steepness
+    β = THINC_BETA between min(am, ap) and max(am, ap) holding the cell average a0. Cells that
+    are not monotone keep a0 (first order)."""
+    lo = np.minimum(am, ap)
+    d = np.abs(ap - am)
+    th = np.where(ap >= am, 1.0, -1.0)
+    mono = (ap - a0) * (a0 - am) > 0.0
+    c = np.where(mono, (a0 - lo) / np.where(mono, d, 1.0), 0.5)
+    A = (np.exp(th * THINC_BETA * (2.0 * c - 1.0)) / THINC_CB - 1.0) / THINC_TB
+    right = lo + 0.5 * d * (1.0 + th * (THINC_TB + A) / (1.0 + A * THINC_TB))
+    left = lo + 0.5 * d * (1.0 + th * A)
+    return np.where(mono, right, a0), np.where(mono, left, a0)
+
+
 def _faces(Wp, axis, order, gs, ps, gg, pg):
-    """Left/right face states along ``axis`` (1 = z, 2 = r) with minmod MUSCL and positivity fallback."""
+    """Left/right face states along ``axis`` (1 = z, 2 = r) with minmod MUSCL and positivity
+    fallback; with ``order`` ≥ 2 the volume fraction at a face across which α jumps
+    (|Δα| > AJUMP: a material interface) is the THINC value (:func:`thinc`), the phase states
+    there first order."""
     n = Wp.shape[axis]
     if axis == 2:
         sl = lambda a, b: Wp[:, NG:-NG, a:n - b] if b else Wp[:, NG:-NG, a:]  # noqa: E731
@@ -150,6 +175,15 @@ def _faces(Wp, axis, order, gs, ps, gg, pg):
            | (WL[4] + ps <= 0.0) | (WR[4] + ps <= 0.0) | (WL[8] + pg <= 0.0) | (WR[8] + pg <= 0.0))
     WL = np.where(bad[None], W1, WL)
     WR = np.where(bad[None], W2, WR)
+    if order >= 2:
+        tr, tl = thinc(wm[0], w0[0], wp[0])
+        jump = np.abs(W2[0] - W1[0]) > AJUMP
+        if axis == 2:
+            WL[0] = np.where(jump, tr[:, :-1], WL[0])
+            WR[0] = np.where(jump, tl[:, 1:], WR[0])
+        else:
+            WL[0] = np.where(jump, tr[:-1, :], WL[0])
+            WR[0] = np.where(jump, tl[1:, :], WR[0])
     return WL, WR
 
 
