@@ -6,6 +6,8 @@
   ideal gases with a volume-fraction jump, converge to the exact Riemann solution
   (continuum.bn.exact) with no overshoot;
 * the water–air contact stays a few cells wide (THINC in α at interface faces);
+* LiF at 50 GPa against air at 1 atm: the LiF-side contact pressure converges to p*, no
+  tension in intact LiF;
 * relax() has no dimensional constant: a uniform gas at 0.1 Pa stays as it is, and a
   single-phase problem gives the same mixture whatever the split of the phases.
 
@@ -197,3 +199,37 @@ def test_single_phase_result_independent_of_the_phase_split():
         d = np.max(np.abs(o - out[0]), axis=(1, 2)) / np.max(np.abs(out[0]), axis=(1, 2))
         print("split difference rho, p, u:", d)
         assert np.all(d < 1e-12)
+
+
+def test_lif_air_contact_pressure_converges_without_tension():
+    # issue #21 problem 2: LiF at 50 GPa against air at 1 atm (exact p* = 11.54 MPa, u* = 2803.4
+    # m/s; the LiF release reaches p* only 1 m/s below its escape velocity, so 1 MPa of p* is
+    # 0.08 m/s of LiF velocity). The LiF side released to 0 - 1.8 MPa and did not improve from 800
+    # to 3200 cells. Measured now (1e-6 gas trace): LiF pressure next to the contact 12.71 MPa
+    # (+10 %) at 800 cells and 11.58 MPa (+0.37 %) at 3200; intact LiF never in tension
+    # (min p_s 3.4 / 4.9 MPa). NOT yet met: the 2 % of the issue at 800 cells.
+    left, right = (2640.0, 0.0, 50e9), (1.2, 0.0, 1.01325e5)
+    ps_, us_ = star_state(left, right, LIF, AIR)
+    assert abs(ps_ / 11.54e6 - 1) < 1e-3 and abs(us_ - 2803.4) < 0.1
+    t = 4e-5
+    errs = []
+    for n in (800, 3200):
+        x = (np.arange(n) + 0.5) / n
+        xl = x < 0.5
+        cfg = BNConfig(nr=n, nz=1, r_lo=0.0, r_hi=1.0, z_lo=0.0, z_hi=1.0, eos_s=LIF, eos_g=AIR, axisym=False,
+                       bc=dict(OUT))
+        W = np.zeros((9, 1, n))
+        W[0] = np.where(xl, 1 - 1e-6, 1e-6)
+        W[1], W[5] = 2640.0, 1.2
+        W[4] = W[8] = np.where(xl, left[2], right[2])
+        s = BNSolver(cfg, W)
+        s.run(t)
+        Wf, _ = s.prim()
+        _, p, _, _ = mixture(Wf)
+        xc = 0.5 + us_ * t
+        near = (x > xc - 0.06) & (x < xc - 0.01)        # LiF star state next to the contact
+        errs.append(abs(p[0, near].mean() / ps_ - 1))
+        assert Wf[4, 0][Wf[0, 0] > 0.5].min() > 0.0      # no tension in intact LiF
+        assert s.n_fixes == 0
+    print("LiF-air contact: relative error of the LiF-side p* at 800, 3200 cells:", errs)
+    assert errs[1] < 0.01 and errs[1] < 0.2 * errs[0]
