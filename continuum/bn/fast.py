@@ -213,10 +213,12 @@ def _thinc(am, a0, ap):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _face2(Wp, jl, il, jr, ir, jm, im, jp, ip, ni, ti, gs, ps, gg, pg, relaxed):
+def _face2(Wp, jl, il, jr, ir, jm, im, jp, ip, ni, ti, gs, ps, gg, pg, relaxed, usethinc):
     """MUSCL face between (jl, il) and (jr, ir); (jm, im) before the left cell, (jp, ip) after
     the right one. A face whose reconstructed states leave the admissible set, or across which
-    α jumps (|Δα| > AJUMP), is first order."""
+    α jumps (|Δα| > AJUMP), is first order; with ``usethinc`` the α of such a jump face is the
+    THINC value (continuum.bn.reference._faces). The row kernels call it with ``usethinc`` False
+    for every face (a loop LLVM vectorizes: no exp) and again with True for the few jump faces."""
     c0, d0, l0, r0 = _rec(Wp, 0, jl, il, jr, ir, jm, im, jp, ip)
     c1, d1, l1, r1 = _rec(Wp, 1, jl, il, jr, ir, jm, im, jp, ip)
     cn, dn, ln, rn = _rec(Wp, ni, jl, il, jr, ir, jm, im, jp, ip)
@@ -247,11 +249,12 @@ def _face2(Wp, jl, il, jr, ir, jm, im, jp, ip, ni, ti, gs, ps, gg, pg, relaxed):
     rgn = dgn if bad else rgn
     rgt = dgt if bad else rgt
     r8 = d8 if bad else r8
-    jump = abs(d0 - c0) > AJUMP     # a material interface: α from THINC, the phase states first order
-    tr, _ = _thinc(Wp[0, jm, im], c0, d0)
-    _, tl = _thinc(c0, d0, Wp[0, jp, ip])
-    l0 = tr if jump else l0
-    r0 = tl if jump else r0
+    if usethinc:
+        jump = abs(d0 - c0) > AJUMP     # a material interface: α from THINC, the phase states first order
+        tr, _ = _thinc(Wp[0, jm, im], c0, d0)
+        _, tl = _thinc(c0, d0, Wp[0, jp, ip])
+        l0 = tr if jump else l0
+        r0 = tl if jump else r0
     csl = math.sqrt(gs * (l4 + ps) / l1)
     csr = math.sqrt(gs * (r4 + ps) / r1)
     cgl = math.sqrt(gg * (l8 + pg) / l5)
@@ -270,9 +273,14 @@ def _rfaces_py(Wp, jj, order, havec, relaxed, gs, ps, gg, pg, F):
     n = F.shape[1]
     if order >= 2:
         for f in range(n):
-            o = _face2(Wp, jj, f + 1, jj, f + 2, jj, f, jj, f + 3, 2, 3, gs, ps, gg, pg, relaxed)
+            o = _face2(Wp, jj, f + 1, jj, f + 2, jj, f, jj, f + 3, 2, 3, gs, ps, gg, pg, relaxed, False)
             for q in range(11):
                 F[q, f] = o[q]
+        for f in range(n):
+            if abs(Wp[0, jj, f + 2] - Wp[0, jj, f + 1]) > AJUMP:
+                o = _face2(Wp, jj, f + 1, jj, f + 2, jj, f, jj, f + 3, 2, 3, gs, ps, gg, pg, relaxed, True)
+                for q in range(11):
+                    F[q, f] = o[q]
     elif havec:
         for f in range(n):
             o = _face1(Wp, jj, f + 1, jj, f + 2, 2, 3, True, gs, ps, gg, pg, relaxed)
@@ -292,9 +300,15 @@ def _zfaces_py(Wp, fz, order, havec, relaxed, gs, ps, gg, pg, F):
     if order >= 2:
         for i in range(n):
             ii = i + NG
-            o = _face2(Wp, j0, ii, j0 + 1, ii, j0 - 1, ii, j0 + 2, ii, 3, 2, gs, ps, gg, pg, relaxed)
+            o = _face2(Wp, j0, ii, j0 + 1, ii, j0 - 1, ii, j0 + 2, ii, 3, 2, gs, ps, gg, pg, relaxed, False)
             for q in range(11):
                 F[q, i] = o[q]
+        for i in range(n):
+            ii = i + NG
+            if abs(Wp[0, j0 + 1, ii] - Wp[0, j0, ii]) > AJUMP:
+                o = _face2(Wp, j0, ii, j0 + 1, ii, j0 - 1, ii, j0 + 2, ii, 3, 2, gs, ps, gg, pg, relaxed, True)
+                for q in range(11):
+                    F[q, i] = o[q]
     elif havec:
         for i in range(n):
             ii = i + NG
