@@ -12,7 +12,9 @@ from numba import njit
 # indices into prm
 # ETAV: viscosity of the Bingham overstress (0 = rate independent); DTV: the current time step,
 # written by the caller before each update (MaterialModel.update, the fused slice loop)
-RHO0, K0, S, ETACAP, GRHO, GAMMA0, T0, CV, TM0, LAT, G, Y0, MDP, SPALL, ETAV, DTV = range(16)
+# GF: fracture energy per unit crack area of the crack band (0 = off: a point cracks at once when
+# σ_1 > σ_spall); E1: the uniaxial-strain modulus K0 + 4G/3 of the elastic unloading across the crack
+RHO0, K0, S, ETACAP, GRHO, GAMMA0, T0, CV, TM0, LAT, G, Y0, MDP, SPALL, ETAV, DTV, GF, E1 = range(18)
 _SQ23 = np.sqrt(2.0 / 3.0)
 
 
@@ -121,14 +123,21 @@ def _yield(p, T, Tm, damaged, melted, prm, strength, damage, melting):
 
 @njit(cache=True, inline="always")
 def point(lam2_0, lam2_1, lam2_2, a_old, Ji, J_old, ev_old, p_old, q, dmg, prm, eta_tab, es_tab,
-          strength, damage, melting, eo0=0.0, eo1=0.0, eo2=0.0, have_old=False):
+          strength, damage, melting, eo0=0.0, eo1=0.0, eo2=0.0, have_old=False,
+          w_old=0.0, hc=0.0, de0=0.0):
     """Update of ONE point from the trial principal stretches λ_A² (see ``point_update``).
 
     ``a_old``: |dev ½ ln b_e,n|, the old elastic shear strain (for the dissipation). With
     ``have_old`` the old dev elastic strain (eo0, eo1, eo2) in the trial's principal frame is known
     (diagonal F, b_e: the frame is fixed) and a rate-dependent strength takes the dissipation that
     closes the energy with the trapezoidal stress work (see the module of ``MaterialModel``).
-    Returns (dev ε_e (3), Δγ, e_v, P, σ_A (3), Y, T, melt fraction, melted, damaged, W_s).
+    Crack band (``prm[GF]`` > 0 and a radial cell size ``hc`` > 0; fixed frame, direction 0 = radial):
+    an intact point whose σ_1 > σ_spall with σ_1 the radial stress starts to soften instead of cracking
+    at once: its radial stress is capped at σ_t = σ_spall (1 − w), and w grows with the radial strain
+    increment ``de0`` while the cap is active, Δw = Δε_rr / (ε_f − σ_spall/E1), ε_f = 2 G_f/(σ_spall hc);
+    at w = 1 the point is cracked. ``w_old`` is the softening at the start of the step.
+    Returns (dev ε_e (3), Δγ, e_v, P, σ_A (3), Y, T, melt fraction, melted, damage value, W_s) with the
+    damage value 1 (cracked) or w/2 (intact or softening, < 0.5).
     A scalar njit function so that compiled drivers (``point_update``, ``diag_update``, the
     fused slice loop in ``continuum.solid._slice_kernel``) all run the same arithmetic.
     """
@@ -143,8 +152,26 @@ def point(lam2_0, lam2_1, lam2_2, a_old, Ji, J_old, ev_old, p_old, q, dmg, prm, 
     nrm = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
     A = _ref_A(eta, prm)
     Ts, es, Tm = _thermo_eta(eta, prm, eta_tab, es_tab, melting)  # fixed by η: once per point
-    for attempt in range(2):
+    # crack band: the softening ramp's strain (radial opening beyond the elastic unloading)
+    band = False
+    wr = 0.0
+    if damage and hc > 0.0 and prm[GF] > 0.0:
+        ramp = 2.0 * prm[GF] / (prm[SPALL] * hc) - prm[SPALL] / prm[E1]
+        band = ramp > 0.0   # cells above the characteristic length 2 G_f E1/σ_s² crack at once
+        if band:
+            wr = 1.0 / ramp
+    wc = w_old if band else 0.0
+    soft = band and (not dmg) and wc > 0.0
+    cap = False     # the softening cap σ_rr = σ_t is active in this step
+    cs = 0.0        # crack-opening strain of this step (normal to r), out of the elastic strain
+    tr0, tr1, tr2, nrt = t0, t1, t2, nrm
+    for attempt in range(4):
         floor = 0.0 if (damage and dmg) else -np.inf
+        if cap:  # the crack's strain (its deviatoric part) leaves the elastic trial strain
+            t0, t1, t2 = tr0 - 2.0 * cs / 3.0, tr1 + cs / 3.0, tr2 + cs / 3.0
+            nrm = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        else:
+            t0, t1, t2, nrm = tr0, tr1, tr2, nrt
         evp, pp = _energy(A, dJ, ev_old, p_old, q, 0.0, floor, prm)
         Y = 0.0
         if strength:  # the yield strength needs the predictor's T and phase only with melting
@@ -169,12 +196,13 @@ def point(lam2_0, lam2_1, lam2_2, a_old, Ji, J_old, ev_old, p_old, q, dmg, prm, 
             # softening, a relaxing overstress) it adds the stored shear energy the drop releases,
             # which |τ_{n+1}| Δγ alone loses
             Le = fac * nrm
-            if have_old and prm[ETAV] > 0.0:
+            if have_old and (prm[ETAV] > 0.0 or cap):
                 # the viscous overstress changes the stress within a step: take the dissipation that
                 # makes e + stored shear energy follow the trapezoidal deviatoric work,
-                # D = ½(τ_n + τ_{n+1})·Δε − ΔW_s with τ = 2G ε_e (Kirchhoff), Δε = ε^tr − ε_n
+                # D = ½(τ_n + τ_{n+1})·Δε − ΔW_s with τ = 2G ε_e (Kirchhoff), Δε = ε^tr − ε_n (the whole
+                # trial increment: with the crack band its crack part is dissipated too)
                 f1 = fac
-                w = ((eo0 + f1 * t0) * (t0 - eo0) + (eo1 + f1 * t1) * (t1 - eo1) + (eo2 + f1 * t2) * (t2 - eo2))
+                w = ((eo0 + f1 * t0) * (tr0 - eo0) + (eo1 + f1 * t1) * (tr1 - eo1) + (eo2 + f1 * t2) * (tr2 - eo2))
                 dW = Le * Le - (eo0 * eo0 + eo1 * eo1 + eo2 * eo2)
                 D = max(0.5 * twoG * (w - dW), 0.0)
             else:
@@ -184,11 +212,33 @@ def point(lam2_0, lam2_1, lam2_2, a_old, Ji, J_old, ev_old, p_old, q, dmg, prm, 
             fac = 0.0
             dg = 0.0
             D = 0.0
+        if cap:
+            # softening crack normal to r: σ_rr ≤ σ_t = σ_spall (1 − w) through the pressure floor
+            # P ≥ s_rr − σ_t (the opening at the floor works at constant energy, like the cracked voids)
+            floor = twoG * fac * t0 / Ji - prm[SPALL] * (1.0 - wc)
         evn, pn = _energy(A, dJ, ev_old, p_old, q, D, floor, prm)
         s0 = twoG * fac * t0 / Ji - pn
         s1 = twoG * fac * t1 / Ji - pn
         s2 = twoG * fac * t2 / Ji - pn
+        if soft and not dmg:
+            if max(s1, s2) > s0 and max(s1, s2) > prm[SPALL] * (1.0 - wc):
+                dmg = True  # the hoop / axial stress reaches the strength: that crack has no band
+                cap = False
+                continue
+            if not cap and s0 > prm[SPALL] * (1.0 - wc):
+                dw = max(de0, 0.0) * wr
+                wc = min(wc + dw, 1.0)
+                if wc >= 1.0:
+                    dmg = True
+                    continue
+                cs = dw * (prm[SPALL] / prm[E1] + 1.0 / wr)   # Δε_c = ε_f Δw
+                cap = True
+                continue
+            break
         if damage and (not dmg) and max(s0, s1, s2) > prm[SPALL]:
+            if band and s0 >= max(s1, s2):
+                soft = True  # starts to soften in this step: recompute with the cap
+                continue
             dmg = True  # cracked in this step: recompute with the damaged rules
             continue
         break
@@ -202,7 +252,8 @@ def point(lam2_0, lam2_1, lam2_2, a_old, Ji, J_old, ev_old, p_old, q, dmg, prm, 
                 Ts, es, Tm = _thermo_eta(eta_m, prm, eta_tab, es_tab, melting)
     T, Tm, fr, mlt = _thermo_e(evn, Ts, es, Tm, prm, melting)
     W = 0.5 * twoG * fac * fac * nrm * nrm
-    return fac * t0, fac * t1, fac * t2, dg, evn, pn, s0, s1, s2, Y, T, fr, mlt, dmg, W
+    dval = 1.0 if dmg else 0.5 * wc
+    return fac * t0, fac * t1, fac * t2, dg, evn, pn, s0, s1, s2, Y, T, fr, mlt, dval, W
 
 
 @njit(cache=True)
@@ -218,8 +269,11 @@ def point_update(lam2, a_old, J, J_old, ev_old, p_old, q, damaged_in, prm, eta_t
 
 @njit(cache=True, inline="always")
 def diag_point(Fn0, Fn1, Fn2, Fo0, Fo1, Fo2, be0, be1, be2, J_old, ev_old, p_old, q, damage_old,
-               eps_p_old, melted_ever_old, prm, eta_tab, es_tab, strength, damage, melting):
+               eps_p_old, melted_ever_old, prm, eta_tab, es_tab, strength, damage, melting, h0=0.0):
     """Whole update of ONE point with diagonal F, b_e (the per-point body of ``diag_update``).
+
+    ``h0``: the reference radial size of the point's cell (the crack band's width is h0 Fn0; 0: no band).
+    ``damage_old`` ≥ 0.5 is cracked (majority rule of a remap); below, 2 damage_old is the softening w.
 
     Returns (b_e diagonal (3), σ_A (3), J, ρ, e_v, W_s, e, P, ε_p, damage, T, melt fraction,
     melted, melted_ever, Y).
@@ -236,11 +290,12 @@ def diag_point(Fn0, Fn1, Fn2, Fo0, Fo1, Fo2, be0, be1, be2, J_old, ev_old, p_old
     d0, d1, d2, dg, ev, p, s0, s1, s2, Y, T, fr, mlt, dmg, W = point(
         l0, l1, l2, _dev_norm(o0, o1, o2),
         Ji, J_old, ev_old, p_old, q, damage_old >= 0.5,  # majority rule (remap)
-        prm, eta_tab, es_tab, strength, damage, melting, o0 - mo, o1 - mo, o2 - mo, True)
+        prm, eta_tab, es_tab, strength, damage, melting, o0 - mo, o1 - mo, o2 - mo, True,
+        2.0 * damage_old if damage_old < 0.5 else 0.0, h0 * Fn0, np.log(Fn0 / Fo0))
     lj = np.log(Ji) / 3.0
     return (np.exp(2.0 * (d0 + lj)), np.exp(2.0 * (d1 + lj)), np.exp(2.0 * (d2 + lj)),
             s0, s1, s2, Ji, prm[RHO0] / Ji, ev, W, ev + W / prm[RHO0], p,
-            eps_p_old + _SQ23 * dg, 1.0 if dmg else 0.0, T, fr, mlt, melted_ever_old or mlt, Y)
+            eps_p_old + _SQ23 * dg, dmg, T, fr, mlt, melted_ever_old or mlt, Y)
 
 
 @njit(cache=True, inline="always")
@@ -282,8 +337,9 @@ def is_diagonal(A):
 
 @njit(cache=True)
 def diag_update(F_new, F_old, be_old, J_old, ev_old, p_old, q, damage_old, eps_p_old,
-                melted_ever_old, prm, eta_tab, es_tab, strength, damage, melting):
-    """Whole update for diagonal F, b_e (fixed principal axes, e.g. the 1D radial slice)."""
+                melted_ever_old, prm, eta_tab, es_tab, strength, damage, melting, h0):
+    """Whole update for diagonal F, b_e (fixed principal axes, e.g. the 1D radial slice);
+    ``h0`` (n,) the reference radial cell sizes of the crack band (zeros: none)."""
     n = F_new.shape[0]
     be = np.zeros((n, 3, 3))
     sigma = np.zeros((n, 3, 3))
@@ -306,7 +362,8 @@ def diag_update(F_new, F_old, be_old, J_old, ev_old, p_old, q, damage_old, eps_p
          W[i], e[i], p[i], eps_p[i], damage_f[i], T[i], frac[i], melted[i], melted_ever[i], Y[i]) = diag_point(
             F_new[i, 0, 0], F_new[i, 1, 1], F_new[i, 2, 2], F_old[i, 0, 0], F_old[i, 1, 1], F_old[i, 2, 2],
             be_old[i, 0, 0], be_old[i, 1, 1], be_old[i, 2, 2], J_old[i], ev_old[i], p_old[i], q[i],
-            damage_old[i], eps_p_old[i], melted_ever_old[i], prm, eta_tab, es_tab, strength, damage, melting)
+            damage_old[i], eps_p_old[i], melted_ever_old[i], prm, eta_tab, es_tab, strength, damage, melting,
+            h0[i])
         for a in range(3):
             sigma[i, a, a] = sig[i, a]
     return be, sigma, J, rho, ev, W, e, p, eps_p, damage_f, T, frac, melted, melted_ever, Y, sig
@@ -436,7 +493,7 @@ def general_update(F_new, F_old, be_old, J_old, ev_old, p_old, q, damage_old, ep
     T = np.empty(n)
     frac = np.empty(n)
     melted = np.empty(n, np.bool_)
-    dmg = np.empty(n, np.bool_)
+    dmg = np.empty(n)
     W = np.empty(n)
     Jsafe = np.maximum(J, 1e-300)  # the caller rejects J <= 0 after the call
     point_update(lam2, a_old, Jsafe, J_old, ev_old, p_old, q, dmg_in, prm, eta_tab, es_tab,
@@ -465,7 +522,7 @@ def general_update(F_new, F_old, be_old, J_old, ev_old, p_old, q, damage_old, ep
                 sigma[i, a, b] = ss
         e[i] = ev[i] + W[i] / prm[RHO0]
         eps_p[i] = eps_p_old[i] + _SQ23 * dgam[i]
-        damage_f[i] = 1.0 if dmg[i] else 0.0
+        damage_f[i] = dmg[i]
         melted_ever[i] = melted_ever_old[i] or melted[i]
         rho[i] = prm[RHO0] / Jsafe[i]
     return be, sigma, J, rho, ev, W, e, p, eps_p, damage_f, T, frac, melted, melted_ever, Y, sig

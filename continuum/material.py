@@ -88,17 +88,38 @@ constant energy, and the fragments stay the dense matrix at P = 0: its density �
 K0 η − Γ0 K0 η²/2 + Γ0 ρ0 e_v = 0 on the tension branch, not the bulk one, sets T, Tm and the phase),
 granular strength, and a Rankine cut σ_A ≤ 0 (inactive for M ≤ 3/2, i.e.
 for μ = 0.6 it only guards round-off). Damaged material carries no tension.
-``state["damage"]`` is 0/1; a value averaged by a conservative remap counts as damaged when
-≥ 0.5 (majority rule, so that rezoning does not spread damage). ``state["melted"]`` is the
+``state["damage"]`` is 1 when cracked; a value averaged by a conservative remap counts as damaged when
+≥ 0.5 (majority rule, so that rezoning does not spread damage).
+
+*Crack band* (optional, ``[damage] crack_band = true``; Bažant & Oh 1983, Mater. Struct. 16, 155):
+the local criterion above cracks a cell at once, so the energy a crack dissipates per unit area is
+σ_s² h/(2 E1), proportional to the cell size h: where cracking localises in one cell (the spall
+crack normal to r at the wall when the cavity pressure drops) the outcome depends on the mesh. With
+the band, a point whose σ_1 = σ_rr reaches σ_s softens: σ_rr ≤ σ_t = σ_s (1 − w), w rising linearly
+with the radial opening strain to 1 at ε_f, the crack-opening strain of the cell::
+
+    ε_f = 2 G_f / (σ_s h),   G_f = K_Ic² / E_100,   E_100 = (C11 − C12)(C11 + 2 C12)/(C11 + C12)
+    Δw = Δε_rr / (ε_f − σ_s/E1)  while σ_rr = σ_t,   E1 = K0 + 4G/3 (uniaxial-strain unloading)
+
+so that ½ σ_s ε_f h = G_f per unit crack area whatever h (K_Ic = 0.25 MPa√m from Gilman's
+γ_s = 0.34 J/m², lif.toml [damage]; E_100 = 87.9 GPa from C11, C12 of Briscoe & Squire 1957:
+G_f = 0.71 J/m², = 2γ_s; the characteristic length 2 G_f E1/σ_s² ≈ 1 µm, above which a cell cracks at
+once as without the band). The cap acts through the pressure floor P ≥ s_rr − σ_t (the opening
+works at constant energy like the cracked voids: the crack's work becomes heat). At w = 1 the point
+is cracked (the damaged rules). h is the cell's current radial size (reference size × F_rr),
+passed by the slice solver (``update(..., h=...)``, the fused loop's ``h_ref``). Only the crack
+normal to r has a band: a hoop (radial) crack of the axisymmetric slice is smeared over the
+circumference, not over a cell, and keeps the local criterion; so does the general 3x3 path.
+While softening, ``state["damage"]`` holds w/2 (< 0.5: still intact by the majority rule). ``state["melted"]`` is the
 current phase (T ≥ Tm), ``state["melted_ever"]`` the irreversible record (melt radius).
 
 Material numbers (all from ``continuum/data/lif.toml``, each with its source there):
 ρ0 = 2638 kg/m³, c0 = 5150 m/s, s = 1.35 (LASL compendium, Marsh 1980); Γ0 = 1.68
 (thermodynamic Γ from α_V, K_S, c_p; DESIGN §4: 1.6–1.7); G = 49 GPa (VRH of C11, C12, C44,
 Briscoe & Squire 1957); HEL = 0.5 GPa (upper bound, Rigg et al. 2014 "< 0.5 GPa");
-c_p = 1562 J/(kg K), Tm0 = 1121 K, L = 1.044 MJ/kg (NIST); σ_spall = 1 GPa (order of
-magnitude of brittle ionic crystals, Kanel et al. 2004 — see the data file's caveat);
-μ = 0.6 (Byerlee 1978).
+c_p = 1562 J/(kg K), Tm0 = 1121 K, L = 1.044 MJ/kg (NIST); σ_spall from Grady's relation with
+K_Ic = 0.25 MPa√m (Gilman 1960) — 0.43 GPa; μ = 0.6 (Byerlee 1978); crack band G_f = K_Ic²/E_100
+= 0.71 J/m² (on in lif.toml).
 
 Calibration hook: an entry ``strength_HEL``, ``damage_spall_strength`` or
 ``damage_friction_coefficient`` in the data file's ``[calibrated]`` table replaces the literature
@@ -203,9 +224,33 @@ class MaterialModel:
         self.eta_cap = float(data["eos"]["eta_cap_times_s"]) / self.s
         self._g = self.gamma0 * self.rho0  # Γρ = const = ∂P/∂e at constant ρ
         self._build_isentrope()
+        dm = data["damage"]
+        self.crack_band = bool(dm.get("crack_band", False)) and self.effects["damage"]
+        if self.crack_band and not ("fracture_toughness" in dm and {"C11", "C12"} <= set(data["elastic"])):
+            raise InputError("material data [damage] crack_band", True,
+                             "[damage] fracture_toughness and [elastic] C11, C12 (G_f = K_Ic²/E_100)")
+        self.G_f = self.fracture_energy(data) if self.crack_band else 0.0
+        self.E1 = self.K0 + 4.0 * self.G / 3.0
         self._prm = np.array([self.rho0, self.K0, self.s, self.eta_cap, self._g, self.gamma0,
                               self.T0, self.cv, self.Tm0, self.L, self.G, self.Y0, self.M_dp,
-                              self.spall, self.eta_v, 0.0])
+                              self.spall, self.eta_v, 0.0, self.G_f, self.E1])
+
+    @staticmethod
+    def fracture_energy(data: dict) -> float:
+        """G_f = K_Ic² / E_100 (J/m²): the crack band's energy per unit crack area, from [damage]
+        fracture_toughness and the [100] Young's modulus of [elastic] C11, C12."""
+        el = data["elastic"]
+        c11, c12 = float(el["C11"]), float(el["C12"])
+        E100 = (c11 - c12) * (c11 + 2.0 * c12) / (c11 + c12)
+        return float(data["damage"]["fracture_toughness"]) ** 2 / E100
+
+    def crack_opening_strain(self, h):
+        """ε_f = 2 G_f/(σ_s h) of the crack band for radial cell size h (inf where the band is off
+        or h ≤ 0; a cell above the characteristic length 2 G_f E1/σ_s² cracks at once)."""
+        h = np.asarray(h, dtype=float)
+        with np.errstate(divide="ignore"):
+            ef = np.where(h > 0.0, 2.0 * self.G_f / (self.spall * np.where(h > 0.0, h, 1.0)), np.inf)
+        return np.where(ef > self.spall / self.E1, ef, self.spall / self.E1) if self.crack_band else np.full(h.shape, np.inf)
 
     # ------------------------------------------------------------------ EOS
     def _reference(self, eta):
@@ -390,6 +435,13 @@ class MaterialModel:
         p = self.pressure(rho, e_v)
         if self.effects["damage"]:
             p = np.where(dmg, np.maximum(p, 0.0), p)
+        if self.crack_band:
+            # a softening point's pressure sits on its cap (P ≥ s_rr − σ_t), not on the bulk EOS (whose
+            # tension counts the opening as matrix strain): it changes by the EOS's Γρ Δe_v
+            d = np.asarray(state["damage"], dtype=float)
+            soft = (d > 0.0) & (d < 0.5)
+            p = np.where(soft, np.asarray(state["p"], dtype=float)
+                         + self._g * (e_v - np.asarray(state["e_v"], dtype=float)), p)
         dp = p - np.asarray(state["p"], dtype=float)
         T, _, frac, mlt = self.thermo(rho, e_v, dmg if self.effects["damage"] else None)
         state["e_v"] = e_v.copy()
@@ -409,12 +461,14 @@ class MaterialModel:
             state["sigma_principal"] = np.asarray(state["sigma_principal"], dtype=float) - dp[:, None]
         return dp
 
-    def update(self, state: dict, F_new, dt: float, q=None) -> np.ndarray:
+    def update(self, state: dict, F_new, dt: float, q=None, h=None) -> np.ndarray:
         """Advance every point from state["F"] to F_new; returns the Cauchy stress (n, 3, 3).
 
         ``q`` (n,) artificial viscous pressure of this step (its work −q ΔJ heats the
         material; it is not part of the returned stress). ``dt`` is the step of the
-        rate-dependent strength (``[strength] viscosity``; unused when that is 0).
+        rate-dependent strength (``[strength] viscosity``; unused when that is 0). ``h`` (n,) the
+        reference radial cell sizes of the crack band (diagonal F only; the band's width is h F_rr;
+        None: no band, the local criterion).
         """
         self._prm[DTV] = float(dt)   # the step of the rate-dependent strength
         F_new = np.ascontiguousarray(F_new, dtype=float)
@@ -426,12 +480,16 @@ class MaterialModel:
         diag = n and is_diagonal(F_new) and is_diagonal(F_old) and is_diagonal(be_old)
         if diag:
             self._check_J(np.prod(np.einsum("nii->ni", F_new), axis=1))
-        kernel = diag_update if diag else general_update  # general: Jacobi spectral return map
         f64 = lambda k: np.ascontiguousarray(state[k], dtype=float)  # noqa: E731
-        out = kernel(F_new, F_old, be_old, f64("J"), f64("e_v"), f64("p"), q, f64("damage"), f64("eps_p"),
-                     np.ascontiguousarray(state["melted_ever"], dtype=bool), self._prm,
-                     self._eta_tab, self._es_tab, self.effects["strength"],
-                     self.effects["damage"], self.effects["melting"])
+        args = (F_new, F_old, be_old, f64("J"), f64("e_v"), f64("p"), q, f64("damage"), f64("eps_p"),
+                np.ascontiguousarray(state["melted_ever"], dtype=bool), self._prm,
+                self._eta_tab, self._es_tab, self.effects["strength"],
+                self.effects["damage"], self.effects["melting"])
+        if diag:
+            h0 = np.zeros(n) if h is None else np.ascontiguousarray(np.broadcast_to(np.asarray(h, float), (n,)))
+            out = diag_update(*args, h0)
+        else:  # general: Jacobi spectral return map (no crack band)
+            out = general_update(*args)
         if not diag:
             self._check_J(out[2])
         for k, v in zip(_DIAG_KEYS, out):

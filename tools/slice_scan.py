@@ -7,6 +7,11 @@ same ``run_slice`` results the ``radius_vs_depth`` stage writes.
     .venv/bin/python tools/slice_scan.py --depths 100,390,900 --preset standard \
         --set strength.viscosity=0,250,1000 --t-relax 100
 
+``--scene-physics`` runs the slice as the scene's ``radius_vs_depth`` stage builds it (the scene's
+effects, e.g. the deposition profile and the slow stage, its slow-stage settings, outer radius and
+t_relax unless ``--t-relax`` is given); without it the slice has the solver's default effects (the
+top-hat piston, no slow stage: the studies of docs/RECOLLAPSE.md).
+
 ``--set table.key=v1,v2,...`` overrides a material number (lif.toml table and key); several
 ``--set`` give the cartesian product. ``--piston key=v1,...`` overrides a piston parameter
 (continuum.solid.piston.PistonParams field); ``--slice key=v1,...`` a SliceProblem or
@@ -44,7 +49,16 @@ def scene_beam(scene_path: str, pulse: int):
     return Beam.from_scene(scene.beam, mat, pulse), mat
 
 
-def run_one(z_um, preset, mat_over, piston_over, slice_over, t_relax_ns, beam, material):
+def scene_physics(scene_path: str, material: dict) -> dict:
+    """The slice_problem keywords of the scene's radius_vs_depth stage (effects, slow stage, r_out)."""
+    from coupling.scene import load_scene
+    from coupling.stages.slice import _effects, slow_stage
+    scene = load_scene(scene_path)
+    return {"effects": _effects(scene), "slow": slow_stage(scene, material, None, use_handoff=False)[0],
+            "r_out": scene.slice.outer_radius, "t_relax_ns": scene.slice.t_relax * 1e9}
+
+
+def run_one(z_um, preset, mat_over, piston_over, slice_over, t_relax_ns, beam, material, physics=None):
     from dataclasses import fields
     from continuum.solid.piston import piston_params
     from continuum.solid.problem import SolverSettings
@@ -59,11 +73,19 @@ def run_one(z_um, preset, mat_over, piston_over, slice_over, t_relax_ns, beam, m
     pp = piston_params(mat, piston_over, {k: "slice_scan --piston" for k in piston_over})
     solver = {f.name for f in fields(SolverSettings)}
     st = SolverSettings(**{**PRESETS[preset], **{k: v for k, v in slice_over.items() if k in solver}})
-    pb = slice_problem(beam, z_um * 1e-6, mat, pp, t_relax=t_relax_ns * 1e-9,
-                       **{k: v for k, v in slice_over.items() if k not in solver})
+    kw = {}
+    if physics:
+        kw = {"effects": physics["effects"], "slow": physics["slow"], "r_out": physics["r_out"]}
+        if t_relax_ns is None:
+            t_relax_ns = physics["t_relax_ns"]
+    pb = slice_problem(beam, z_um * 1e-6, mat, pp, t_relax=(30.0 if t_relax_ns is None else t_relax_ns) * 1e-9,
+                       **kw, **{k: v for k, v in slice_over.items() if k not in solver})
     r = run_slice(pb, st)
     c = fig4c_criteria(r)
+    from coupling.stages.slice import T_DAMAGE_PAPER
     return {"r_final_um": r.r_final * 1e6, "r_wall_node_um": r.info["r_wall_node_end"] * 1e6,
+            "r_mech_um": (r.info.get("slow") or {}).get("r_mech", math.nan) * 1e6,
+            "damage_1p75ns_um": r.damage_radius_at(T_DAMAGE_PAPER) * 1e6 if len(r.t) > 1 else 0.0,
             "r_max_um": r.r_max * 1e6, "t_rmax_ns": r.t_rmax * 1e9, "damage_um": r.damage_radius * 1e6,
             "r_liquid_um": r.info["piston"]["r_liquid_m"] * 1e6, "v_end_m_s": float(r.v_wall[-1]),
             "v_after_30ns_over_peak": (math.nan if c["v_after_30ns_over_peak"] is None
@@ -78,13 +100,15 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], help="material table.key=v1,v2,...")
     ap.add_argument("--piston", action="append", default=[], help="piston key=v1,v2,...")
     ap.add_argument("--slice", action="append", default=[], help="SliceProblem / SolverSettings key=v1,v2,...")
-    ap.add_argument("--t-relax", type=float, default=30.0, help="ns after the pressure drop (default 30)")
+    ap.add_argument("--t-relax", type=float, default=None, help="ns after the pressure drop (default 30, or the scene's)")
+    ap.add_argument("--scene-physics", action="store_true", help="the scene's effects, slow stage, r_out, t_relax")
     ap.add_argument("--scene", default="scenes/fig4d.toml", help="scene giving the beam and material")
     ap.add_argument("--pulse", type=int, default=-1, help="index into the scene's pulse_energies (default: last, xi2)")
     ap.add_argument("--json", help="also write the rows to this JSON-lines file")
     a = ap.parse_args(argv)
     depths = [float(d) for d in a.depths.split(",")]
     beam, material = scene_beam(a.scene, a.pulse)
+    physics = scene_physics(a.scene, material) if a.scene_physics else None
     groups = [("mat", s) for s in a.set] + [("piston", s) for s in a.piston] + [("slice", s) for s in a.slice]
     axes = [(g, *_values(s)) for g, s in groups]
     combos = itertools.product(*[vals for _, _, vals in axes]) if axes else [()]
@@ -94,13 +118,13 @@ def main(argv=None):
         for (g, key, _), v in zip(axes, combo):
             over[g][key] = v
         rows = {z: run_one(z, a.preset, over["mat"], over["piston"], over["slice"], a.t_relax,
-                           beam, material) for z in depths}
+                           beam, material, physics) for z in depths}
         label = " ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
                          for d in over.values() for k, v in d.items()) or "(data file)"
         col = lambda key, fmt: " ".join(format(rows[z][key], fmt) for z in depths)  # noqa: E731
         print(f"{label}: r_final {col('r_final_um', '.3f')} | wall node {col('r_wall_node_um', '.3f')} | "
               f"r_max {col('r_max_um', '.3f')} | t_rmax {col('t_rmax_ns', '.2f')} | damage "
-              f"{col('damage_um', '.1f')} | energy err {max(r['energy_error'] for r in rows.values()):.4f}",
+              f"{col('damage_um', '.1f')} | damage@1.75ns {col('damage_1p75ns_um', '.1f')} | energy err {max(r['energy_error'] for r in rows.values()):.4f}",
               flush=True)
         if out:
             out.write(json.dumps({"over": over, "preset": a.preset, "t_relax_ns": a.t_relax,

@@ -206,7 +206,7 @@ def _make_advance(stamp: int):
                  damage[k], T[k], melt_frac[k], melted[k], melted_ever[k], Y[k]) = diag_point(
                     Frr[k], Ftt[k], 1.0, F[k, 0, 0], F[k, 1, 1], F[k, 2, 2],
                     be[k, 0, 0], be[k, 1, 1], be[k, 2, 2], Jst[k], e_v[k], p[k], qv[k], damage[k],
-                    eps_p[k], melted_ever[k], prm, eta_tab, es_tab, strength, dmg_on, melting)
+                    eps_p[k], melted_ever[k], prm, eta_tab, es_tab, strength, dmg_on, melting, h_ref[k])
                 be[k, 0, 0], be[k, 1, 1], be[k, 2, 2] = b0, b1, b2
                 sigma[k, 0, 0], sigma[k, 1, 1], sigma[k, 2, 2] = s0, s1, s2
                 sig_p[k, 0], sig_p[k, 1], sig_p[k, 2] = s0, s1, s2

@@ -438,6 +438,7 @@ def _march_reference(s: _Run):
     W_p, W_out, W_damp, W_int = s.W_p, s.W_out, s.W_damp, s.W_int
     M, damping = s.M_dyn, s.damping
     k_kin, k_visc, k_force, k_dt = _get_kernels()
+    band = {"h": h_ref} if getattr(mat, "crack_band", False) else {}  # the crack band's cell sizes
     timers = s.timers = {"assembly": 0.0, "constitutive": 0.0, "other": 0.0}
     tp = _time.perf_counter
     n_node = len(u)
@@ -464,9 +465,9 @@ def _march_reference(s: _Run):
         timers["other"] += t1 - t0
         if use_visc:
             k_visc(Frr, Ftt, Frr_o, Ftt_o, h_ref, rho0, c_q, dt, cq, cl, div_v, qv)
-            sig = mat.update(state, F, dt, q=qv)
+            sig = mat.update(state, F, dt, q=qv, **band)
         else:
-            sig = mat.update(state, F, dt)
+            sig = mat.update(state, F, dt, **band)
         t2 = tp()
         timers["constitutive"] += t2 - t1
         f_int_new = np.empty(n_node)
@@ -548,6 +549,7 @@ def _march_reference(s: _Run):
                 R, u, v, F, sig, qv, f_int = s.R, s.u, s.v, s.F, s.sig, s.qv, s.f_int
                 Frr, Ftt, h_ref, h_target, M = s.Frr, s.Ftt, s.h_ref, s.h_target, s.M_dyn
                 f_ext, a, c_q, dt = s.f_ext, s.a, s.c_q, s.dt
+                band = {"h": h_ref} if band else {}
         timers["other"] += tp() - t3
     s.t, s.dt, s.n_steps, s.R, s.u, s.v = t, dt, n_steps, R, u, v
     s.W_p, s.W_out, s.W_damp, s.W_int = W_p, W_out, W_damp, W_int
