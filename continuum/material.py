@@ -230,6 +230,8 @@ class MaterialModel:
             raise InputError("material data [damage] crack_band", True,
                              "[damage] fracture_toughness and [elastic] C11, C12 (G_f = K_Ic²/E_100)")
         self.G_f = self.fracture_energy(data) if self.crack_band else 0.0
+        if self.crack_band:
+            self.sources["damage_fracture_energy"] = "[damage] crack band: K_Ic²/E_100 (fracture_toughness, [elastic] C11, C12)"
         self.E1 = self.K0 + 4.0 * self.G / 3.0
         self._prm = np.array([self.rho0, self.K0, self.s, self.eta_cap, self._g, self.gamma0,
                               self.T0, self.cv, self.Tm0, self.L, self.G, self.Y0, self.M_dp,

@@ -426,6 +426,7 @@ def _parameters(piston, slow, mat: dict) -> dict:
     fc = cal.get("damage_friction_coefficient", mat["damage"].get("friction_coefficient"))
     out.update({"material.strength_HEL": m.HEL, "material.strength_viscosity": m.eta_v,
                 "material.damage_spall_strength": m.spall,
+                **({"material.damage_fracture_energy": m.G_f} if m.crack_band else {}),
                 "material.damage_friction_coefficient": float(fc["value"] if isinstance(fc, dict) else fc)})
     return out
 
