@@ -42,7 +42,7 @@ import numpy as np
 
 from xcav.errors import InputError
 
-from meshes.radial import graded_nodes
+from meshes.radial import graded_nodes, write_and_read_msh
 
 WALL_TAG, OUTER_TAG, SURFACE_TAG, BOTTOM_TAG, AXIS_TAG, PLANE_TAG, SOLID_TAG = 1, 2, 3, 4, 5, 6, 10
 TAG_NAMES = {WALL_TAG: "wall", OUTER_TAG: "outer", SURFACE_TAG: "surface", BOTTOM_TAG: "bottom",
@@ -189,28 +189,6 @@ def meridian_mesh(comm, mesh: StructuredMesh, directory: str | Path | None = Non
     """Write the mesh to .msh (rank 0 of ``comm``) and read it into DOLFINx on ``comm``.
 
     Returns ``dolfinx.io.gmsh.MeshData`` (mesh, cell_tags, facet_tags: the boundary tags above)."""
-    from dolfinx.io import gmsh as dgmsh
-    tmpdir = None
-    if directory is None:
-        tmpdir = tempfile.TemporaryDirectory(prefix="xcav_meridian_")
-        directory = tmpdir.name
     n_r, n_z = mesh.shape
-    path = Path(directory) / f"{mesh.kind}_{n_r}x{n_z}.msh"
-    if comm.rank == 0:
-        write_meridian_msh(path, mesh)
-    comm.Barrier()
-    import gmsh
-    own = not gmsh.isInitialized()
-    if own:
-        gmsh.initialize(interruptible=False)
-    gmsh.option.setNumber("General.Terminal", 0)
-    try:
-        data = dgmsh.read_from_msh(str(path), comm, rank=0, gdim=2)
-    finally:
-        if own and gmsh.isInitialized():
-            gmsh.finalize()
-        if tmpdir is not None:
-            comm.Barrier()
-            if comm.rank == 0:
-                tmpdir.cleanup()
-    return data
+    return write_and_read_msh(comm, f"{mesh.kind}_{n_r}x{n_z}.msh", lambda path: write_meridian_msh(path, mesh),
+                              gdim=2, directory=directory, prefix="xcav_meridian_")

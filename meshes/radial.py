@@ -98,15 +98,24 @@ def radial_mesh(comm, r_wall: float, r_out: float, h_wall: float, q: float = 1.0
     Returns ``dolfinx.io.gmsh.MeshData`` (mesh, cell_tags, facet_tags = wall/outer points).
     The .msh is written on rank 0 of ``comm`` into ``directory`` (a temporary one if None).
     """
-    from dolfinx.io import gmsh as dgmsh
     nodes = graded_nodes(r_wall, r_out, h_wall, q, h_max)
+    return write_and_read_msh(comm, f"radial_{len(nodes) - 1}.msh", lambda path: write_radial_msh(path, nodes),
+                              gdim=1, directory=directory, prefix="xcav_radial_")
+
+
+def write_and_read_msh(comm, name: str, write, gdim: int, directory: str | Path | None = None,
+                       prefix: str = "xcav_mesh_"):
+    """``write(path)`` the .msh file ``name`` on rank 0 of ``comm`` (into ``directory``, a temporary
+    one if None, removed afterwards) and read it into DOLFINx on ``comm`` with
+    ``dolfinx.io.gmsh.read_from_msh``; returns its ``MeshData``. Shared by every mesh of ``meshes/``."""
+    from dolfinx.io import gmsh as dgmsh
     tmpdir = None
     if directory is None:
-        tmpdir = tempfile.TemporaryDirectory(prefix="xcav_radial_")
+        tmpdir = tempfile.TemporaryDirectory(prefix=prefix)
         directory = tmpdir.name
-    path = Path(directory) / f"radial_{len(nodes) - 1}.msh"
+    path = Path(directory) / name
     if comm.rank == 0:
-        write_radial_msh(path, nodes)
+        write(path)
     comm.Barrier()
     import gmsh
     own = not gmsh.isInitialized()
@@ -114,7 +123,7 @@ def radial_mesh(comm, r_wall: float, r_out: float, h_wall: float, q: float = 1.0
         gmsh.initialize(interruptible=False)
     gmsh.option.setNumber("General.Terminal", 0)
     try:
-        data = dgmsh.read_from_msh(str(path), comm, rank=0, gdim=1)
+        data = dgmsh.read_from_msh(str(path), comm, rank=0, gdim=gdim)
     finally:
         if own and gmsh.isInitialized():
             gmsh.finalize()

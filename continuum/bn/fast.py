@@ -485,12 +485,9 @@ def cons_to_prim(U, gs, ps, gg, pg, amin, rho_floor):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _relax_cell(U, j, i, gs, ps, gg, pg, avoid, sigma, t, tfail, emax, amin):
-    """Velocity + pressure relaxation of cell (j, i) in place (``_relax_vals`` on its values);
-    returns 1 if it failed now (and sets its failure time)."""
-    a, m2, m3, e4, m6, m7, e8, nf = _relax_vals(
-        U[0, j, i], U[1, j, i], U[2, j, i], U[3, j, i], U[4, j, i], U[5, j, i], U[6, j, i], U[7, j, i],
-        U[8, j, i], gs, ps, gg, pg, avoid, sigma, tfail[j, i], emax, amin)
+def _store_relaxed(U, j, i, a, m2, m3, e4, m6, m7, e8, nf, t, tfail):
+    """Write a relaxed cell's values back (the phase densities U[1], U[5] do not change); a cell
+    that failed now gets its failure time. Returns 1 if it failed now."""
     U[0, j, i] = a
     U[2, j, i] = m2
     U[3, j, i] = m3
@@ -502,6 +499,16 @@ def _relax_cell(U, j, i, gs, ps, gg, pg, avoid, sigma, t, tfail, emax, amin):
         tfail[j, i] = t
         return 1
     return 0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _relax_cell(U, j, i, gs, ps, gg, pg, avoid, sigma, t, tfail, emax, amin):
+    """Velocity + pressure relaxation of cell (j, i) in place (``_relax_vals`` on its values);
+    returns 1 if it failed now (and sets its failure time)."""
+    a, m2, m3, e4, m6, m7, e8, nf = _relax_vals(
+        U[0, j, i], U[1, j, i], U[2, j, i], U[3, j, i], U[4, j, i], U[5, j, i], U[6, j, i], U[7, j, i],
+        U[8, j, i], gs, ps, gg, pg, avoid, sigma, tfail[j, i], emax, amin)
+    return _store_relaxed(U, j, i, a, m2, m3, e4, m6, m7, e8, nf, t, tfail)
 
 
 @njit(cache=True, error_model="numpy")
@@ -559,16 +566,7 @@ def _relax_pressure(U, gs, ps, gg, pg, avoid, sigma, t, tfail, emax, amin):
             a, m2, m3, e4, m6, m7, e8, nf = _prelax_vals(
                 U[0, j, i], U[1, j, i], U[2, j, i], U[3, j, i], U[4, j, i], U[5, j, i], U[6, j, i], U[7, j, i],
                 U[8, j, i], gs, ps, gg, pg, avoid, sigma, tfail[j, i], emax, amin)
-            U[0, j, i] = a
-            U[2, j, i] = m2
-            U[3, j, i] = m3
-            U[4, j, i] = e4
-            U[6, j, i] = m6
-            U[7, j, i] = m7
-            U[8, j, i] = e8
-            if nf:
-                tfail[j, i] = t
-                cnt += 1
+            cnt += _store_relaxed(U, j, i, a, m2, m3, e4, m6, m7, e8, nf, t, tfail)
     return cnt
 
 
