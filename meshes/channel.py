@@ -34,15 +34,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-import os
 from pathlib import Path
-import tempfile
 
 import numpy as np
 
 from xcav.errors import InputError
 
-from meshes.radial import graded_nodes, write_and_read_msh
+from meshes.radial import graded_nodes, save_model_atomically, write_and_read_msh
 
 WALL_TAG, OUTER_TAG, SURFACE_TAG, BOTTOM_TAG, AXIS_TAG, PLANE_TAG, SOLID_TAG = 1, 2, 3, 4, 5, 6, 10
 TAG_NAMES = {WALL_TAG: "wall", OUTER_TAG: "outer", SURFACE_TAG: "surface", BOTTOM_TAG: "bottom",
@@ -173,12 +171,7 @@ def write_meridian_msh(path: str | Path, mesh: StructuredMesh) -> Path:
             gmsh.model.mesh.addElementsByType(c, 1, [], lines.ravel().tolist())
             gmsh.model.addPhysicalGroup(1, [c], tags[key], name=TAG_NAMES[tags[key]])
         gmsh.model.addPhysicalGroup(2, [s], SOLID_TAG, name="solid")
-        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
-        fd, tmp = tempfile.mkstemp(suffix=".msh", dir=path.parent)
-        os.close(fd)
-        gmsh.write(tmp)
-        os.replace(tmp, path)
-        gmsh.model.remove()
+        save_model_atomically(path)
     finally:
         if initialized_here:
             gmsh.finalize()

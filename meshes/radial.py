@@ -79,12 +79,7 @@ def write_radial_msh(path: str | Path, nodes: np.ndarray) -> Path:
         gmsh.model.addPhysicalGroup(0, [pts[-1]], OUTER_TAG, name="outer")
         gmsh.model.addPhysicalGroup(1, lines, SOLID_TAG, name="solid")
         gmsh.model.mesh.generate(1)
-        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
-        fd, tmp = tempfile.mkstemp(suffix=".msh", dir=path.parent)
-        os.close(fd)
-        gmsh.write(tmp)
-        os.replace(tmp, path)
-        gmsh.model.remove()
+        save_model_atomically(path)
     finally:
         if initialized_here:
             gmsh.finalize()
@@ -101,6 +96,18 @@ def radial_mesh(comm, r_wall: float, r_out: float, h_wall: float, q: float = 1.0
     nodes = graded_nodes(r_wall, r_out, h_wall, q, h_max)
     return write_and_read_msh(comm, f"radial_{len(nodes) - 1}.msh", lambda path: write_radial_msh(path, nodes),
                               gdim=1, directory=directory, prefix="xcav_radial_")
+
+
+def save_model_atomically(path: Path) -> None:
+    """Write gmsh's current model to ``path`` (MSH 4.1) through a temporary file in the same
+    folder (a reader never sees half a mesh), then drop the model."""
+    import gmsh
+    gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+    fd, tmp = tempfile.mkstemp(suffix=".msh", dir=path.parent)
+    os.close(fd)
+    gmsh.write(tmp)
+    os.replace(tmp, path)
+    gmsh.model.remove()
 
 
 def write_and_read_msh(comm, name: str, write, gdim: int, directory: str | Path | None = None,
