@@ -57,6 +57,21 @@ register_key_notes({"potential.coexistence_cells": "three integers 3 … 40, the
                     "potential.params_file": "a fit record JSON (python -m atomistic.fit); \"\": atomistic/data/lif_eq5.json"})
 
 
+def md_targets(record: dict) -> dict:
+    """What the potential's MD properties are held to (this stage's checks, the scorecard):
+    ``key -> [reference, relative tolerance]``, the melt density drop -> its band
+    (``atomistic.fit.DROP_RANGE``), C11/C12/C44 -> the measured constants (a prediction, not
+    checked). a0 at 300 K and Tm against the measurements in lif.toml, a0 at 0 K and B0 against
+    the fit record's targets (the 0 K lattice derived from the 300 K one, B0 = lif.toml K_S)."""
+    from atomistic.fit import DROP_RANGE
+    from continuum.materials import load_material
+    lif = load_material("LiF")
+    t = record["targets"]
+    return {"a0_A": [t["a0_A"], 0.005], "a0_300K_A": [lif["reference"]["a0_m"] * 1e10, 0.005],   # 4.026 Å at 293 K
+            "B0_GPa": [t["B0_GPa"], 0.05], "Tm_K": [lif["thermal"]["Tm"], 0.05],                  # 1121 K, NIST
+            "melt_density_drop": list(DROP_RANGE), "C11_GPa": 111.0, "C12_GPa": 42.0, "C44_GPa": 63.0}
+
+
 def _load_params(sec: PotentialSection):
     from atomistic import potential as pot
     from coupling.io import path_problem
@@ -152,10 +167,7 @@ def potential(ctx: StageContext) -> dict:
         params, tm, liquid=True, a_guess=s300["a_A"], dt_ps=dt_ps, comm=ctx.comm))
     drop = (sol["rho_g_cm3"] - liq["rho_g_cm3"]) / sol["rho_g_cm3"]
 
-    from continuum.materials import load_material
-    lif = load_material("LiF")
-    a_exp = lif["reference"]["a0_m"] * 1e10   # 4.026 Å at 293 K (lif.toml)
-    tm_exp = lif["thermal"]["Tm"]              # 1121 K (lif.toml, NIST)
+    tg = md_targets(record)
     res = {
         "a0_A": st["a0_A"], "a0_300K_A": s300["a_A"], "B0_GPa": st["B0_GPa"],
         "C11_GPa": st["C11_GPa"], "C12_GPa": st["C12_GPa"], "C44_GPa": st["C44_GPa"],
@@ -166,21 +178,22 @@ def potential(ctx: StageContext) -> dict:
                                            "solid_fraction", "T_drift_K", "p_end_GPa", "order_profile",
                                            "T_history_K")},
         "coexistence_tries": tries,
-        "targets": {"a0_A": [record["targets"]["a0_A"], 0.005], "a0_300K_A": [a_exp, 0.005],
-                    "B0_GPa": [record["targets"]["B0_GPa"], 0.05],
-                    "Tm_K": [tm_exp, 0.05], "melt_density_drop": [0.20, 0.30],
-                    "C11_GPa": 111.0, "C12_GPa": 42.0, "C44_GPa": 63.0},
+        "targets": tg,
         "params_file": str(path),
         "params": params,
     }
     # a0: the must-hold comparison is with the measured room-temperature lattice (the 0 K target of the
     # fit is itself derived from it, so "0 K MD == 0 K target" only checks the fit's own minimum)
+    def within(key):
+        ref, rel = tg[key]
+        return abs(res[key] / ref - 1) <= rel
+    lo, hi = tg["melt_density_drop"]
     res["checks"] = {
-        "a0_300K_within_0.5pc_of_measured": abs(res["a0_300K_A"] / a_exp - 1) <= 0.005,
-        "a0_0K_within_0.5pc_of_static_target": abs(res["a0_A"] / record["targets"]["a0_A"] - 1) <= 0.005,
-        "B0_within_5pc": abs(res["B0_GPa"] / record["targets"]["B0_GPa"] - 1) <= 0.05,
-        "Tm_within_5pc": abs(tm / tm_exp - 1) <= 0.05,
-        "drop_20_30pc": 0.20 <= drop <= 0.30,
+        "a0_300K_within_0.5pc_of_measured": within("a0_300K_A"),
+        "a0_0K_within_0.5pc_of_static_target": within("a0_A"),
+        "B0_within_5pc": within("B0_GPa"),
+        "Tm_within_5pc": within("Tm_K"),
+        "drop_20_30pc": lo <= drop <= hi,
     }
     ctx.write_json("potential.json", res)
     ctx.save_figure(cold_curve_figure(record, params, st), "fig_cold_curve.png")
