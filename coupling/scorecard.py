@@ -52,12 +52,13 @@ SPALL_TOL_UM = 0.1           # 0.15 ± 0.1 µm (issue 21)
 THRESHOLD_TOL_KJCM3 = 3.5    # the paper's ξ step (10.5 ... 28 kJ/cm³ in steps of 3.5)
 
 
-def _entry(id_, quantity, unit, figure, paper=None, ours=None, tolerance=None, note="",
-           reference=None, compared_with="paper"):
-    return {"id": id_, "quantity": quantity, "unit": unit, "paper": paper, "ours": ours,
-            "reference": paper if reference is None and compared_with == "paper" else reference,
+def _entry(id_, quantity, unit, figure, paper=None, tolerance=None, reference=None, compared_with="paper"):
+    """A new entry, ``ours`` and ``note`` still to fill; the reference is the paper's number unless
+    the entry is compared with a measurement."""
+    return {"id": id_, "quantity": quantity, "unit": unit, "paper": paper, "ours": None,
+            "reference": paper if compared_with == "paper" else reference,
             "compared_with": compared_with, "tolerance": tolerance, "pass": None, "figure": figure,
-            "note": note}
+            "note": ""}
 
 
 def _finite(x) -> bool:
@@ -220,7 +221,6 @@ def entries(results: dict, scene) -> list[dict]:
         e["note"] = f"slice depths {depths[0]:g}–{depths[-1]:g} µm ({len(depths)})"
         if z_end is None:
             e["note"] += ": open at every depth of the sweep"
-            e["ours"] = None
             e["pass"] = False
     out.append(e)
 
@@ -283,23 +283,20 @@ def entries(results: dict, scene) -> list[dict]:
                f"ξ2 final channel radius near the surface (z ≤ 1 µm) and at {zs:g} µm (width {w0:g} → {w1:g} µm)",
                "µm", "fig_channel.png", paper=[w0 / 2, w1 / 2] if i2 is not None else None,
                tolerance={"band_each": [list(NEAR_SURFACE_BAND_UM[0]), list(NEAR_SURFACE_BAND_UM[1])]})
-    ch = results.get("channel")
-    if ch is not None and ch.get("near_surface_radius_um") is not None:
-        e["ours"] = list(ch["near_surface_radius_um"])
-    else:
-        e["note"] = ("not computed: the depth slice has no free surface; it needs the (r, z) channel model "
-                     "(issue 18), which is not part of this run" if ch is None else
-                     "the channel stage gave no near-surface radius")
+    e["note"] = ("not computed: the depth slice has no free surface; it needs a stage of the (r, z) channel "
+                 "model (issue 18), which cannot yet run the pulse under the free surface")
     out.append(e)
 
     # --- damage extent (Fig. 4 E2/E3 text, t ≈ 1.75 ns)
     dm = pd["damage"]
-    e = _entry("damage_extent", f"radius where the damage stops at t = {dm['time_ns']:g} ns, ξ2 (390 / 660 µm)",
+    zd = [float(z) for z in dm["depths_um"]]
+    e = _entry("damage_extent", f"radius where the damage stops at t = {dm['time_ns']:g} ns, ξ2 "
+               f"({' / '.join(f'{z:g}' for z in zd)} µm)",
                "µm", "fig4d.png", paper=list(dm["extent_um"]) if i2 is not None else None,
                tolerance={"band": list(dm["extent_um"])})
     e["note"] = _unavailable(i2, "E2", rvd, "radius_vs_depth")
     if not e["note"]:
-        rows = [r for r in _slice_rows(rvd, beams[i2].xi0 / 1e9, 0, math.inf) if r["depth_um"] in (390.0, 660.0)] \
+        rows = [r for r in _slice_rows(rvd, beams[i2].xi0 / 1e9, 0, math.inf) if r["depth_um"] in zd] \
             or _slice_rows(rvd, beams[i2].xi0 / 1e9, 100.0, 900.0)
         if rows:
             e["ours"] = [round(r["damage_radius_1p75ns_um"], 3) for r in rows]
@@ -319,10 +316,7 @@ def entries(results: dict, scene) -> list[dict]:
              {"rel": MD_T_REL}),
             ("md_residual_pressure", "residual pressure of the hot fluid once the radial flow stops, MD", "GPa",
              "p_residual_GPa", list(pm["p_residual_GPa"]), {"band": list(pm["p_residual_GPa"])})):
-        e = _entry(id_, q, unit, "fig5a.png", paper=paper if at_paper_T and lif else None, tolerance=tol,
-                   reference=None)
-        if id_ == "md_residual_pressure":
-            e["reference"] = e["paper"]
+        e = _entry(id_, q, unit, "fig5a.png", paper=paper if at_paper_T and lif else None, tolerance=tol)
         if md is not None:
             e["ours"] = md.get(key)
             e["note"] = why_md or (f"scaled MD, {md['natoms']} atoms, lengths x{md['scaling']['length_scale_factor']:.3g}"
@@ -377,36 +371,40 @@ def _potential_entries(pot, lif: bool, params_file: str | None, used: bool) -> l
     else, when the run's MD used the potential, from its fit record's MD checks (``md_checks`` of
     ``[md] params_file``, default ``atomistic/data/lif_eq5.json``, measured by the potential stage
     when the fit was made); a run without MD used no potential and scores none."""
+    import json
     from pathlib import Path
-    from continuum.materials import load_material
+    from atomistic import potential as p
+    from coupling.stages.potential import md_targets
     pd = paper_data()
+    path = Path(params_file) if params_file else p.DEFAULT_PARAMS
     src, note = pot, "measured by the potential stage in this run"
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        record = None
     if pot is None and lif and used:
-        import json
-        from atomistic import potential as p
-        path = Path(params_file) if params_file else p.DEFAULT_PARAMS
-        try:
-            src = json.loads(path.read_text()).get("md_checks")
-            note = f"from the fit record ({path.name} md_checks, measured when it was fitted; the potential stage measures again)"
-        except (OSError, ValueError, AttributeError):
-            src = None
-    lifd = load_material("LiF")
-    tm, a0 = float(lifd["thermal"]["Tm"]), float(lifd["reference"]["a0_m"]) * 1e10
-    B0 = float(lifd["elastic"]["K_S"]) / 1e9
+        src = (record or {}).get("md_checks")
+        note = f"from the fit record ({path.name} md_checks, measured when it was fitted; the potential stage measures again)"
+    tg = pot["targets"] if pot is not None else md_targets(record) if record and "targets" in record else None
     pp = pd["potential"]
     rows = (("potential_Tm", "melting point of the Eq. 5 potential (solid-liquid coexistence)", "K", "Tm_K",
-             pp["Tm_K"], tm, {"rel": 0.05}, "measurement (NIST, lif.toml [thermal] Tm) ±5 %"),
-            ("potential_a0", "lattice constant at 300 K of the Eq. 5 potential", "Å", "a0_300K_A", None, a0,
-             {"rel": 0.005}, "measurement (lif.toml [reference] a0_m) ±0.5 %"),
-            ("potential_B0", "bulk modulus at 0 K of the Eq. 5 potential", "GPa", "B0_GPa", None, B0, {"rel": 0.05},
-             "measurement (ultrasonic K_S, lif.toml [elastic]) ±5 %"),
+             pp["Tm_K"], "measurement (NIST, lif.toml [thermal] Tm)"),
+            ("potential_a0", "lattice constant at 300 K of the Eq. 5 potential", "Å", "a0_300K_A", None,
+             "measurement (lif.toml [reference] a0_m)"),
+            ("potential_B0", "bulk modulus at 0 K of the Eq. 5 potential", "GPa", "B0_GPa", None,
+             "measurement (ultrasonic K_S, lif.toml [elastic])"),
             ("potential_melt_density_drop", "density drop on melting at Tm, (ρ_s − ρ_l)/ρ_s", "-", "melt_density_drop",
-             pp["melt_density_drop"], None, {"band": [0.20, 0.30]}, "paper's 25 % measured difference, 20–30 %"))
+             pp["melt_density_drop"], "paper's 25 % measured difference"))
     out = []
-    for id_, q, unit, key, paper, ref, tol, what in rows:
+    for id_, q, unit, key, paper, what in rows:
+        band = key == "melt_density_drop"
+        t = None if tg is None else tg[key]
+        ref = paper if band else None if t is None else t[0]
+        tol = None if t is None else {"band": list(t)} if band else {"rel": t[1]}
+        what += "" if tol is None else f", {_fmt_tol(tol)}"
         e = _entry(id_, q, unit, "fig_cold_curve.png" if pot is not None else None,
-                   paper=paper if lif else None, tolerance=tol, reference=ref if ref is not None else paper,
-                   compared_with="measurement" if ref is not None else "paper")
+                   paper=paper if lif else None, tolerance=tol, reference=ref,
+                   compared_with="paper" if band else "measurement")
         if not lif:
             e["note"] = "the potential is LiF's"
         elif src is None:

@@ -1,7 +1,7 @@
 """Stage ``scorecard``: the run's results against the paper, as ``scorecard.json`` and ``report.md``.
 
 Every input is optional: the stage scores whatever the run computed (deposition, the depth
-slices, the history, the MD stages, the crater, the potential, the (r, z) channel) and lists
+slices, the history, the MD stages, the crater, the potential) and lists
 every quantity of ``coupling.scorecard.REQUIRED``; what the run did not compute is ``ours: null``
 with the reason. The paper's numbers come from ``coupling/data/paper_lif.toml`` only; a scene
 whose pulses are not the paper's gets a report without the paper column.
@@ -19,7 +19,7 @@ from coupling.context import StageContext, code_hash, git_revision, versions
 from coupling.registry import stage
 
 INPUTS = ("deposition", "radius_vs_depth", "history", "md_core", "md_handoff", "channel_end",
-          "crater_thresholds", "potential", "channel")
+          "crater_thresholds", "potential")
 
 
 @stage(produces=("scorecard",), needs=tuple(f"{n}?" for n in INPUTS), sections=("run", "beam", "material", "slice", "md"))
