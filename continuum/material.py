@@ -219,7 +219,8 @@ class MaterialModel:
             self.sources["damage_spall_strength"] = "[damage] Grady: fracture_toughness, spall_strain_rate"
         else:
             self.spall = param("damage", "spall_strength")
-        phi = np.arctan(param("damage", "friction_coefficient"))
+        self.friction = param("damage", "friction_coefficient")
+        phi = np.arctan(self.friction)
         self.M_dp = 6.0 * np.sin(phi) / (3.0 - np.sin(phi))
         self.eta_cap = float(data["eos"]["eta_cap_times_s"]) / self.s
         self._g = self.gamma0 * self.rho0  # Γρ = const = ∂P/∂e at constant ρ

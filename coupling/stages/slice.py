@@ -401,34 +401,27 @@ def radius_vs_depth(ctx: StageContext) -> dict:
         ctx.save_figure(fig, "fig4d.png")
     return {"rows": rows_d, "effects_ran": _effects(scene), "preset": scene.resolution.preset,
             "validity": validity,
-            "parameters": _parameters(piston, slow, mat),
-            "parameter_sources": _sources(piston, slow_src, mat),
+            **dict(zip(("parameters", "parameter_sources"), _provenance(piston, slow, slow_src, mat))),
             "channel_end_um": _channel_end(rows_d)}
 
 
-def _sources(piston, slow_src: dict, mat: dict) -> dict:
-    """Where each piston, slow-stage and material parameter came from (default, material data,
-    scene, MD hand-off), keyed as ``_parameters``."""
-    return {**{f"piston.{k}": v for k, v in piston.sources.items()},
-            **{f"slow.{k}": v for k, v in slow_src.items()}, **_material_sources(mat)}
-
-
-def _parameters(piston, slow, mat: dict) -> dict:
-    """The piston's, the slow stage's and the constitutive model's uncertain values the sweep used
-    (SI), keyed as their sources are (``parameter_sources``)."""
+def _provenance(piston, slow, slow_src: dict, mat: dict) -> tuple[dict, dict]:
+    """(values, sources) of every piston, slow-stage and uncertain constitutive parameter the
+    slices used (SI), with the same keys: where each came from (default, material data or
+    [calibrated], scene, MD hand-off)."""
     from continuum.material import MaterialModel
-    out = {f"piston.{k}": v for k, v in piston.__dict__.items() if k != "sources"}
-    if slow is not None:
-        out["slow.tensile_strength"] = [list(p) for p in slow.tensile_strength]   # ((T_K, σ_Pa), ...)
-        out["slow.k_solid_300"], out["slow.k_liquid"] = slow.k_solid_300, slow.k_liquid
     m = MaterialModel(mat)
-    cal = mat.get("calibrated", {})
-    fc = cal.get("damage_friction_coefficient", mat["damage"].get("friction_coefficient"))
-    out.update({"material.strength_HEL": m.HEL, "material.strength_viscosity": m.eta_v,
-                "material.damage_spall_strength": m.spall,
-                **({"material.damage_fracture_energy": m.G_f} if m.crack_band else {}),
-                "material.damage_friction_coefficient": float(fc["value"] if isinstance(fc, dict) else fc)})
-    return out
+    val = {f"piston.{k}": v for k, v in piston.__dict__.items() if k != "sources"}
+    if slow is not None:
+        val["slow.tensile_strength"] = [list(p) for p in slow.tensile_strength]   # ((T_K, σ_Pa), ...)
+        val["slow.k_solid_300"], val["slow.k_liquid"] = slow.k_solid_300, slow.k_liquid
+    mv = {"strength_HEL": m.HEL, "strength_viscosity": m.eta_v, "damage_spall_strength": m.spall,
+          "damage_friction_coefficient": m.friction, "damage_fracture_energy": m.G_f}
+    val.update({f"material.{k}": mv[k] for k in m.sources})
+    src = {**{f"piston.{k}": v for k, v in piston.sources.items()},
+           **{f"slow.{k}": v for k, v in slow_src.items()},
+           **{f"material.{k}": v for k, v in m.sources.items()}}
+    return val, src
 
 
 def slice_validity(scene, rows) -> list[str]:
@@ -465,12 +458,6 @@ def _channel_end(rows) -> dict:
         closed = [r["depth_um"] for r in rr if _closed(r)]
         out[f"{xi0:.0f}"] = closed[0] if closed else None
     return out
-
-
-def _material_sources(mat: dict) -> dict:
-    """Where the constitutive model's uncertain numbers came from (data / calibrated)."""
-    from continuum.material import MaterialModel
-    return {f"material.{k}": v for k, v in MaterialModel(mat).sources.items()}
 
 
 def _dump(section):
@@ -742,7 +729,7 @@ def history(ctx: StageContext) -> dict:
         merged.update(d)
     out["depths"] = merged
     out["effects_ran"] = _effects(scene)
-    out["parameters"], out["parameter_sources"] = _parameters(piston, slow, mat), _sources(piston, slow_src, mat)
+    out["parameters"], out["parameter_sources"] = _provenance(piston, slow, slow_src, mat)
     return out
 
 
