@@ -19,6 +19,7 @@ from continuum.solid.channel import ChannelProblem, ChannelSettings, SphereProbl
 from continuum.solid.piston import PrescribedPressure
 from continuum.solid.problem import SliceProblem, SolverSettings, solid_material
 from continuum.solid.slice import run_slice
+from laplace import talbot
 
 
 @pytest.fixture(scope="module")
@@ -52,18 +53,6 @@ def test_static_sphere_vs_lame(elastic):
 
 
 # ---------------------------------------------------------------- dynamic spherical cavity
-def _talbot(Fs, t, M=32):
-    """Fixed-Talbot numerical Laplace inversion (Abate & Valkó 2004)."""
-    r = 2.0 * M / (5.0 * t)
-    theta = np.arange(1, M) * np.pi / M
-    cot = 1.0 / np.tan(theta)
-    s = r * theta * (cot + 1j)
-    sigma = theta + (theta * cot - 1.0) * cot
-    val = 0.5 * np.exp(r * t) * Fs(np.array([r + 0j]))[0].real
-    val += np.sum((np.exp(t * s) * Fs(s) * (1.0 + 1j * sigma)).real)
-    return r / M * val
-
-
 def u_sphere_exact(t, a, p0, t_r, rho, K, G):
     """Wall displacement of a spherical cavity in an infinite linear-elastic body under
     p(t) = p0 (1 − e^{−t/t_r}). Outgoing potential φ = A e^{−kρ}/ρ, k = s/c_L, u = ∂φ/∂ρ,
@@ -76,7 +65,7 @@ def u_sphere_exact(t, a, p0, t_r, rho, K, G):
         k = s / cL
         pbar = p0 * (1.0 / s - 1.0 / (s + 1.0 / t_r))
         return pbar * a * (k * a + 1.0) / ((lam + 2 * G) * (k * a) ** 2 + 4 * G * k * a + 4 * G)
-    return np.array([_talbot(Fs, ti) for ti in t])
+    return np.array([talbot(Fs, ti) for ti in t])
 
 
 def test_exact_sphere_solution_limits():

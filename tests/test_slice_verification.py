@@ -16,6 +16,7 @@ from scipy.special import kve, spence
 from continuum.solid.piston import PrescribedPressure
 from continuum.solid.problem import SliceProblem, SolverSettings
 from continuum.solid.slice import run_slice
+from laplace import talbot
 from slice_refmaterial import HenckyJ2
 
 G = 49e9
@@ -106,18 +107,6 @@ def test_epp_limit_pressure_runaway(epp_runs):
 
 
 # ---------------------------------------------------------------- radial elastic wave
-def _talbot(Fs, t, M=32):
-    """Fixed-Talbot numerical Laplace inversion (Abate & Valkó 2004)."""
-    r = 2.0 * M / (5.0 * t)
-    theta = np.arange(1, M) * np.pi / M
-    cot = 1.0 / np.tan(theta)
-    s = r * theta * (cot + 1j)
-    sigma = theta + (theta * cot - 1.0) * cot
-    val = 0.5 * np.exp(r * t) * Fs(np.array([r + 0j]))[0].real
-    val += np.sum((np.exp(t * s) * Fs(s) * (1.0 + 1j * sigma)).real)
-    return r / M * val
-
-
 def u_wall_exact(t, a, p0, t_r, rho=2638.0, K=K, G=G):
     """Wall displacement of a cylindrical cavity in an infinite linear-elastic body under
     p(t) = p0 (1 − e^{−t/t_r}): Laplace domain ū = p̄ K1(ka) / [(λ+2G) k K0(ka) + 2G K1(ka)/a],
@@ -130,7 +119,7 @@ def u_wall_exact(t, a, p0, t_r, rho=2638.0, K=K, G=G):
         z = k * a
         pbar = p0 * (1.0 / s - 1.0 / (s + 1.0 / t_r))
         return pbar * kve(1, z) / ((lam + 2 * G) * k * kve(0, z) + 2 * G * kve(1, z) / a)
-    return np.array([_talbot(Fs, ti) for ti in t])
+    return np.array([talbot(Fs, ti) for ti in t])
 
 
 @pytest.fixture(scope="module")
