@@ -165,11 +165,21 @@ def test_accuracy_study_writes_csv_png_and_reuses_finished_levels(tmp_path):
 
 
 def test_observed_order_of_a_known_sequence():
-    """e(h) = 1 + h² sampled at h, h/2, h/4 gives the order 2; unequal ratios give None."""
-    from coupling.studies.channel_accuracy import observed_order
-    h = [0.4, 0.2, 0.1]
-    assert observed_order(h, [1 + x * x for x in h]) == pytest.approx(2.0, rel=1e-12)
-    assert observed_order([0.4, 0.2, 0.15], [1.16, 1.04, 1.0225]) is None
+    """e(h) = 1 + c h^p sampled on levels in a constant ratio and in unequal ratios gives p back
+    (Roache's generalised Richardson relation); oscillating differences, equal values and too few
+    levels give None; differences that grow under refinement give a negative order. The default
+    levels are in a constant ratio (√2)."""
+    import math
+    from coupling.studies.channel_accuracy import DEFAULT_LEVELS, observed_order
+    for h in ([0.4, 0.2, 0.1], [0.4, 0.2, 0.15], [1.0, 0.75, 0.3]):
+        for p in (0.5, 1.0, 2.0, 3.3):
+            assert observed_order(h, [1 + 0.7 * x ** p for x in h]) == pytest.approx(p, abs=1e-9)
+    assert observed_order([0.4, 0.2, 0.1], [1.0, 1.1, 1.05]) is None        # oscillatory
+    assert observed_order([0.4, 0.2, 0.1], [1.0, 1.0, 1.05]) is None
+    assert observed_order([0.4, 0.2], [1.0, 1.1]) is None
+    assert observed_order([0.4, 0.2, 0.1], [1.0, 1.01, 1.05]) == pytest.approx(-2.0, abs=1e-9)
+    h = [1.0 / n for n in DEFAULT_LEVELS]
+    assert all(h[i] / h[i + 1] == pytest.approx(math.sqrt(2.0), rel=1e-12) for i in range(len(h) - 1))
 
 
 @pytest.mark.slow

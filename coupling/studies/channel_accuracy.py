@@ -5,11 +5,14 @@
 
 The scene's channel (``[channel]``: pulse, depth, t_end, erosion) is run at every resolution of
 ``[channel] accuracy_levels`` (elements per initial wall radius at the wall and at the surface,
-n_wall; default 2, 3, 4, 6), the other size laws of the scene's preset held. What is measured per
+n_wall; default 2, 2√2, 4, 4√2), the other size laws of the scene's preset held. What is measured per
 level: the final wall radius at 1 µm below the surface and at 21 µm (the paper's near-surface
 points), the crater depth, the energy balance, cells, steps, wall time. Errors are taken against
-the finest level; the observed order from the three finest, p = ln(|e1 − e2| / |e2 − e3|) / ln(h1/h2)
-for levels in a constant ratio (else from the two errors against the finest). Outputs in OUT:
+the finest level; the observed order p from the three finest levels h0 > h1 > h2 with values e0, e1,
+e2 (Roache's generalised Richardson relation, any ratios):
+(e0 − e1) / (e1 − e2) = (h0^p − h1^p) / (h1^p − h2^p), which for a constant ratio r is
+p = ln((e0 − e1)/(e1 − e2)) / ln r. Differences that change sign (oscillatory) give no order. The
+default levels are n_wall 2, 2√2, 4, 4√2 (ratio √2). Outputs in OUT:
 
 * ``channel_accuracy.csv`` — ``n_wall,h_wall_nm,cells,steps,wall_s,r_final_1um_um,r_final_21um_um,
   crater_depth_um,energy_error,err_r1um_um,err_r21um_um``;
@@ -26,10 +29,11 @@ import sys
 from pathlib import Path
 
 from coupling.registry import register_study
+from coupling.studies.convergence import observed_order
 
 COLUMNS = ["n_wall", "h_wall_nm", "cells", "steps", "wall_s", "r_final_1um_um", "r_final_21um_um",
            "crater_depth_um", "energy_error", "err_r1um_um", "err_r21um_um"]
-DEFAULT_LEVELS = (2.0, 3.0, 4.0, 6.0)
+DEFAULT_LEVELS = (2.0, 2.0 * math.sqrt(2.0), 4.0, 4.0 * math.sqrt(2.0))
 
 
 def _key(scene, n_wall) -> str:
@@ -38,22 +42,6 @@ def _key(scene, n_wall) -> str:
                "beam": scene.beam.model_dump(mode="json"), "effects": scene.effects.model_dump(mode="json"),
                "material": scene.material.model_dump(mode="json"), "n_wall": n_wall}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
-
-
-def observed_order(h, e):
-    """Observed order from three levels h (coarse -> fine) and their values e (not errors):
-    ln(|e0 − e1| / |e1 − e2|) / ln(h0/h1) when h0/h1 = h1/h2 (to 0.1 %), else None; negative: the
-    differences grow under refinement (no convergence seen)."""
-    if len(h) < 3:
-        return None
-    h0, h1, h2 = h[-3:]
-    e0, e1, e2 = e[-3:]
-    if not all(map(math.isfinite, (e0, e1, e2))) or abs(h0 / h1 - h1 / h2) > 1e-3 * h0 / h1:
-        return None
-    d1, d2 = abs(e0 - e1), abs(e1 - e2)
-    if d1 == 0 or d2 == 0:
-        return None
-    return math.log(d1 / d2) / math.log(h0 / h1)
 
 
 def accuracy_study(scene, out_dir, comm=None, *, levels=None, verbose=None) -> dict:

@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from coupling.registry import register_study
+from coupling.studies.convergence import observed_order
 
 # level 0 of the ladder and its refinement rule (every length / 2 per level)
 BASE = {"n_wall": 2.0, "grading": 1.24, "h_max": 4.0e-6, "cfl": 0.5}
@@ -144,8 +145,8 @@ def richardson(values: list[float], ratio: float = 2.0):
     d12, d23 = r1 - r2, r2 - r3
     if d23 == 0.0:
         return r3, None, "finest"
-    if d12 != 0.0 and d12 * d23 > 0.0:
-        p = math.log(abs(d12 / d23)) / math.log(ratio)
+    p = observed_order([ratio * ratio, ratio, 1.0], values)
+    if p is not None:
         if 1.0 - 1e-9 <= p <= 4.0:
             return extrapolate(r2, r3, p, ratio), p, "richardson"
         return r3, p, "finest"
