@@ -147,16 +147,21 @@ def test_eroded_cells_form_a_crater_open_to_the_surface(tmp_path):
 def test_accuracy_study_writes_csv_png_and_reuses_finished_levels(tmp_path):
     """`xcav study accuracy --model channel` on a miniature: one row per level with its cost and
     near-surface radius, errors against the finest (0 there), the PNG; a second call reuses the
-    finished levels (same key) and gives the same table."""
+    finished levels (same key) and gives the same table. Physics: halving the wall elements moves
+    r(1 µm) at 0.1 ns by < 3 % (measured 1.1 %: 0.5633 vs 0.5571 µm) and lowers the energy-balance
+    error (measured 0.90 % -> 0.33 %)."""
     from coupling.planner import get_study
-    sc = _mini(tmp_path, t_end="0.1 ns", depth="2 um", outer_radius="4 um", field_times=[], accuracy_levels=[2.0, 3.0])
+    sc = _mini(tmp_path, t_end="0.1 ns", depth="2 um", outer_radius="4 um", field_times=[], accuracy_levels=[2.0, 4.0])
     study = get_study("accuracy", "channel")
     out = study(sc, tmp_path / "acc", None)
     with open(tmp_path / "acc" / "channel_accuracy.csv") as f:
         rows = list(csv.DictReader(f))
-    assert [float(r["n_wall"]) for r in rows] == [2.0, 3.0]
+    assert [float(r["n_wall"]) for r in rows] == [2.0, 4.0]
     assert float(rows[-1]["err_r1um_um"]) == 0.0 and int(rows[1]["cells"]) > int(rows[0]["cells"])
-    assert all(float(r["r_final_1um_um"]) > 0.2 for r in rows)
+    r1 = [float(r["r_final_1um_um"]) for r in rows]
+    assert abs(r1[0] - r1[1]) < 0.03 * r1[1] and float(rows[0]["err_r1um_um"]) == pytest.approx(abs(r1[0] - r1[1]))
+    e = [float(r["energy_error"]) for r in rows]
+    assert e[1] < e[0] < 0.015
     assert (tmp_path / "acc" / "channel_accuracy.png").stat().st_size > 5000
     again = study(sc, tmp_path / "acc", None)
     for a, b in zip(again["table"], out["table"]):       # the same runs (their wall times too): reused
