@@ -371,9 +371,15 @@ def test_resolution_preset_selects_the_crater_grid(tmp_path):
     own = crater_domain(load_scene(s, ['resolution.preset="fast"', 'crater.r_max="1 um"', 'crater.z_extent="6 um"',
                                        'crater.gas_layer="1 um"']))
     assert (own["nr"], own["nz"]) == (50, 300) and (own["r_max"], own["z_extent"]) == pytest.approx((1e-6, 6e-6))
-    given = crater_domain(load_scene(s, ['resolution.preset="fast"', "crater.n_z=60"]))
+    given = crater_domain(load_scene(s, ['resolution.preset="fast"', "crater.n_r=200", "crater.n_z=60"]))
     assert (given["nr"], given["nz"], given["source"]) == (200, 60, "scene")
-    assert given["z_extent"] == pytest.approx(30e-6)
+    assert given["z_extent"] == pytest.approx(30e-6)          # the paper's domain with a given grid
+    # written out, the standard preset's numbers are the scene's grid on the paper's domain (not the preset)
+    spelled = crater_domain(load_scene(s, ['resolution.preset="fast"', "crater.n_r=200", "crater.n_z=400"]))
+    assert (spelled["nr"], spelled["nz"], spelled["source"], spelled["r_max"]) == (200, 400, "scene", pytest.approx(5e-6))
+    with pytest.raises(SceneError) as e:                          # one of the two: the one-line error names the other
+        crater_domain(load_scene(s, ["crater.n_z=60"]))
+    assert e.value.key == "crater.n_r" and "crater.n_z" in e.value.allowed
     paper = crater_domain(load_scene(root / "scenes" / "fig6.toml", ['resolution.preset="converged"']))
     assert (paper["nr"], paper["nz"], paper["source"]) == (500, 300, "scene")
     # a preset grid that puts the surface off a cell face is the scene's one-line error, naming the preset

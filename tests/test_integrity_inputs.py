@@ -55,7 +55,7 @@ LATE = {
                                ["crater.snapshot_times[0] = '-0.04 ns'", "> 0"]),
     "snapshot_after_t_end": ("crater_thresholds", "[crater]\nsnapshot_times = ['2 ns']\n",
                              ["crater.snapshot_times = ['2 ns']", "≤ crater.t_end"]),
-    "gas_layer_off_a_face": ("crater_thresholds", "[crater]\nn_z = 21\n", ["crater.gas_layer", "whole number of z-cells"]),
+    "gas_layer_off_a_face": ("crater_thresholds", "[crater]\nn_r = 500\nn_z = 21\n", ["crater.gas_layer", "whole number of z-cells"]),
     "negative_T0": ("md_core", "[md]\nT0 = '-5 K'\n", ["md.T0 = '-5 K'", "> 0"]),
     "negative_heating_time": ("md_core", "[md]\nheating_time = '-30 fs'\n", ["md.heating_time = '-30 fs'", "> 0"]),
     "peak_below_T0": ("md_core", "[md]\npeak_temperature = '200 K'\n", ["md.peak_temperature = '200 K'", "exceed T0"]),

@@ -245,7 +245,7 @@ def test_keys_lists_every_schema_key_with_unit_default_and_allowed():
     rows = {row.key: row for row in key_rows()}
     assert all(row.allowed for row in rows.values())
     assert rows["beam.spot_fwhm"].unit == "length (m)" and rows["beam.spot_fwhm"].default == '"0.41 um"'
-    assert rows["crater.n_r"].allowed == ["integer 8 … 20000"]
+    assert rows["crater.n_r"].allowed[0] == "integer 8 … 20000" and "preset" in rows["crater.n_r"].allowed[-1]
     assert rows["slice.piston.gamma"].unit == "number" and "> 1" in rows["slice.piston.gamma"].allowed[0]
     one = CliRunner().invoke(app, ["keys", "slice.piston"])
     assert one.exit_code == 0 and all(line.startswith("slice.piston.") for line in one.output.splitlines()[1:])

@@ -16,16 +16,18 @@ symmetry on the axis, zero-gradient outflow elsewhere) and writes
 Grid and domain (:func:`crater_domain`, a function of the resolved scene only, so that the stage's
 cache key and ``xcav validate --toml`` describe the run):
 
-* ``[crater] n_r`` × ``n_z`` other than the defaults 200 × 400: that grid, on the table's domain
-  (its defaults: the paper's 5 µm × 30 µm with 2 µm of gas; the paper's 500 × 300 cells are
-  ``scenes/fig6.toml``);
-* at the defaults (not given): ``[resolution] preset`` selects the cells, square, of
+* ``[crater] n_r`` and ``n_z`` given (both, or neither): that grid, on the table's domain, each of
+  ``r_max``, ``z_extent``, ``gas_layer`` as given or else the paper's 5 µm × 30 µm with 2 µm of gas
+  (:func:`paper_domain`; the paper's 500 × 300 cells are ``scenes/fig6.toml``);
+* not given: ``[resolution] preset`` selects the cells, square, of
   :data:`continuum.bn.crater.CRATER_PRESETS` (fast / standard / converged = 20 / 10 / 5 nm, chosen
-  from the accuracy study, docs/BN_CALIBRATION.md), on the table's domain if ``r_max``,
-  ``z_extent``, ``gas_layer`` are not all at their defaults, else on the domain the presets were
+  from the accuracy study, docs/BN_CALIBRATION.md), on the table's domain if any of ``r_max``,
+  ``z_extent``, ``gas_layer`` is given (the others the paper's), else on the domain the presets were
   measured on, :data:`continuum.bn.crater.PRESET_DOMAIN` (2 µm × 4 µm with 0.5 µm of gas: standard
-  = 200 × 400 cells; square 10 nm cells on the paper's 30 µm column would be 1.5 M cells). So
-  200 × 400 written out is the preset's grid too (the standard preset's on the presets' domain).
+  = 200 × 400 cells; square 10 nm cells on the paper's 30 µm column would be 1.5 M cells).
+
+"Given" is a resolved value that is not None, so ``xcav validate --toml`` (which writes the resolved
+scene) and the stage cache key describe the same grid.
 
 Material numbers: ``continuum/data/lif.toml`` [bn], [calibrated.bn] (see continuum.bn).
 """
@@ -57,11 +59,11 @@ class CraterSection(BaseModel):
     model_config = STRICT
     xi: list[EnergyDensity] = ["10.5 kJ/cm^3", "14 kJ/cm^3", "17.5 kJ/cm^3", "21 kJ/cm^3",
                                "24.5 kJ/cm^3", "28 kJ/cm^3"]
-    n_r: int_between(8, 20000) = 200    # n_r, n_z at these defaults: the [resolution] preset's grid (crater_domain);
-    n_z: int_between(8, 20000) = 400    # 200 x 400 = the standard preset on the presets' domain
-    r_max: positive(Length) = "5 um"
-    z_extent: positive(Length) = "30 um"
-    gas_layer: positive(Length) = "2 um"
+    n_r: int_between(8, 20000) | None = None     # both absent: the [resolution] preset's grid (crater_domain)
+    n_z: int_between(8, 20000) | None = None
+    r_max: positive(Length) | None = None         # absent: the paper's 5 um x 30 um, 2 um of gas (paper_domain),
+    z_extent: positive(Length) | None = None      # or, with the preset's grid and none of the three given, the
+    gas_layer: positive(Length) | None = None     # presets' domain (continuum.bn.crater.PRESET_DOMAIN)
     beam_radius: positive(Length) = "205 nm"
     t_end: positive(Time) = "0.5 ns"
     gas_pressure: positive(Pressure) = "101325 Pa"
@@ -93,10 +95,15 @@ class CraterSection(BaseModel):
 
 
 register_section("crater", CraterSection)
-register_key_notes({"resolution.preset": "also the crater's square cells (20 / 10 / 5 nm) where [crater] n_r x n_z "
-                                         "are at their defaults 200 x 400 (coupling.stages.crater.crater_domain)",
+register_key_notes({"resolution.preset": "also the crater's square cells (20 / 10 / 5 nm) where [crater] n_r, n_z "
+                                         "are not given (coupling.stages.crater.crater_domain)",
+                    "crater.n_r": "given with n_z; absent (both): the [resolution] preset's grid",
+                    "crater.n_z": "given with n_r; absent (both): the [resolution] preset's grid",
+                    "crater.r_max": "absent: 5 um (the paper's), or 2 um with the preset's grid when no domain key is given",
+                    "crater.z_extent": "absent: 30 um (the paper's), or 4 um with the preset's grid when no domain key is given",
                     "crater.xi": "a non-empty list, each > 0 (sorted)",
-                    "crater.gas_layer": "< z_extent, a whole number of z-cells (z_extent / n_z)",
+                    "crater.gas_layer": "< z_extent, a whole number of z-cells (z_extent / n_z); absent: 2 um, or 0.5 um "
+                                        "with the preset's grid when no domain key is given",
                     "crater.beam_radius": "< r_max", "crater.snapshot_times": "each ≤ t_end",
                     "crater.accuracy_grids": "at least two [n_r, n_z] pairs, each 8 … 20000; absent: the grid / 4, / 2, / 1"})
 
@@ -106,11 +113,15 @@ SCENE_KEYS = {"CraterSetup.gas_layer": "crater.gas_layer"}
 
 
 _DOMAIN_KEYS = ("r_max", "z_extent", "gas_layer")
+GAS_LAYER = 2e-6     # gas above the surface on the paper's domain (ours: the paper does not give it)
 
 
-def _defaults() -> CraterSection:
-    """The [crater] table at its defaults, resolved (SI), as a scene resolves them."""
-    return CraterSection()
+def paper_domain() -> dict:
+    """The paper's BN domain (Methods: 5 µm along the radius, 30 µm along the axis;
+    coupling/data/paper_lif.toml [fig6] domain_um) with :data:`GAS_LAYER` of the gas, in m."""
+    from coupling.paper import paper_data
+    r, z = paper_data()["fig6"]["domain_um"]
+    return {"r_max": float(r) * 1e-6, "z_extent": float(z) * 1e-6, "gas_layer": GAS_LAYER}
 
 
 def crater_domain(scene) -> dict:
@@ -120,11 +131,16 @@ def crater_domain(scene) -> dict:
     Reads the resolved values only (never what the file spelled out)."""
     from continuum.bn.crater import PRESET_DOMAIN, preset_grid
     sec = scene.crater
-    d = _defaults()
-    dom = {k: float(getattr(sec, k)) for k in _DOMAIN_KEYS}
-    if (sec.n_r, sec.n_z) != (d.n_r, d.n_z):
+    if (sec.n_r is None) != (sec.n_z is None):
+        key, other = ("crater.n_z", "n_r") if sec.n_z is None else ("crater.n_r", "n_z")
+        raise SceneError(key, "absent", f"given together with crater.{other} (= {sec.n_r if sec.n_z is None else sec.n_z}), "
+                                        "or both absent for the [resolution] preset's grid")
+    given_dom = {k: getattr(sec, k) for k in _DOMAIN_KEYS if getattr(sec, k) is not None}
+    pd = paper_domain()
+    dom = {k: float(given_dom.get(k, pd[k])) for k in _DOMAIN_KEYS}
+    if sec.n_r is not None:
         return dict(dom, nr=int(sec.n_r), nz=int(sec.n_z), source="scene")
-    if all(math.isclose(dom[k], float(getattr(d, k)), rel_tol=1e-12) for k in _DOMAIN_KEYS):   # "5 um" vs "5e-06 m"
+    if not given_dom:
         dom = dict(PRESET_DOMAIN)
     name = scene.resolution.preset
     nr, nz = preset_grid(name, dom["r_max"], dom["z_extent"])
