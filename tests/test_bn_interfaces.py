@@ -327,9 +327,107 @@ def test_the_release_start_up_tension_is_the_scheme_s_and_leaves_the_bare_fan_ex
     assert abs(pend - ps) < 1e-3 * ps
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="issue #21 (B), open: next to the LiF | air contact the "
-                   "release's start-up leaves tension in intact LiF that the bare fan does not (-37.7 MPa at 40 us on "
-                   "800 cells, -28.0 / -20.4 on 1600 / 3200)")
+def _tension_area(s, n, ps, us, t):
+    """(most negative p_s of intact LiF at the end, ∫ min(p_s − p*, 0) dx over intact LiF more than 0.02
+    behind the exact contact: the area of the tension pulse, Pa m)."""
+    W = s.prim_view()
+    x = (np.arange(n) + 0.5) / n
+    lif = (W[0, 0] > 0.5) & (x < 0.5 + us * t - 0.02)
+    return float(W[4, 0][W[0, 0] > 0.5].min()), float(np.sum(np.minimum(W[4, 0][lif] - ps, 0.0)) / n)
+
+
+def _lif_air_from_cell_averages(n, t0, eps=1e-9, t_end=40e-6, K=2000):
+    """The LiF | air tube started at t0 from the exact solution's *cell averages* (mass, momentum and
+    energy of each material averaged over each cell on K sub-points; a cell holding both materials gets
+    α_s = its LiF length fraction): the conservative projection a cell-average scheme holds at best
+    (Godunov's exact-flux scheme holds it after its first step). Returns (p_s end, tension area)."""
+    left, right = (2640.0, 0.0, 50e9), (1.2, 0.0, 1.01325e5)
+    ps, us = star_state(left, right, LIF, AIR)[:2]
+    xs = (np.arange(n)[:, None] + (np.arange(K)[None, :] + 0.5) / K) / n
+    rho, u, p, side = (v.reshape(n, K) for v in sample(xs.ravel(), t0, 0.5, left, right, LIF, AIR))
+    ph = []
+    for k, e in ((0, LIF), (1, AIR)):
+        w = side == k
+        cnt = np.maximum(w.sum(1), 1)
+        m = np.sum(np.where(w, rho, 0.0), 1) / cnt
+        m = np.where(w.any(1), m, 1.0)
+        uk = np.sum(np.where(w, rho * u, 0.0), 1) / cnt / m
+        E = np.sum(np.where(w, e.rho_e(p) + 0.5 * rho * u * u, 0.0), 1) / cnt
+        ph.append((w.mean(1), m, uk, e.pressure(E - 0.5 * m * uk * uk)))
+    (fs, rs, u_s, p_s), (_, rg, ug, pg) = ph
+    has_s, has_g = fs > 0, fs < 1    # a trace phase at the other's p, u (the tube's trace densities)
+    W = np.zeros((9, 1, n))
+    W[0] = np.clip(fs, eps, 1 - eps)
+    W[4], W[8] = np.where(has_s, p_s, pg), np.where(has_g, pg, p_s)
+    W[2], W[6] = np.where(has_s, u_s, ug), np.where(has_g, ug, u_s)
+    W[1], W[5] = np.where(has_s, rs, _lif_isentrope_density(W[4, 0])), np.where(has_g, rg, 1.2)
+    cfg = BNConfig(nr=n, nz=1, r_lo=0.0, r_hi=1.0, z_lo=0.0, z_hi=1.0, eos_s=LIF, eos_g=AIR, axisym=False,
+                   bc=dict(OUT))
+    s = BNSolver(cfg, W)
+    s.t = t0
+    s.run(t_end)
+    return _tension_area(s, n, ps, us, t_end)
+
+
+def test_lif_air_tension_is_the_contact_s_reflection_of_the_release_start_up_pulse():
+    # issue #21 (B), cause (docs/BN_CALIBRATION.md "Tension in intact LiF with a 1e-9 gas trace"): the
+    # start-up of the release emits a right-going compression pulse (bare fan: +181 MPa, Δp = +Z Δu, at
+    # u* + c* at 40 us, area ∝ Δx) that a low-impedance contact reflects as a tension pulse (Δp = −Z Δu),
+    # which runs left with the fan's tail (both C− characteristics of the star state). Measured with the
+    # right state replaced by a phase g of LiF's EOS at the exact (p*, u*) and density ρ*/k (impedance Z*/√k,
+    # reflection coefficient R = (1 − √k)/(1 + √k); the exact solution is the bare fan for every k, with
+    # the same α jump): end p_s 11.66 / 1.54 / −12.07 / −25.44 MPa for k = 1 / 4 / 16 / 100 (R = 0, −1/3,
+    # −0.6, −0.82); air: −37.7. ~3 s
+    left, right = (2640.0, 0.0, 50e9), (1.2, 0.0, 1.01325e5)
+    ps, us = star_state(left, right, LIF, AIR)[:2]
+    n = 800
+    x = (np.arange(n) + 0.5) / n
+    lif = x < 0.5
+    rho_star = _lif_isentrope_density(ps)
+    end = []
+    for k in (1.0, 4.0, 16.0, 100.0):
+        s = _tube(n, np.where(lif, 1 - 1e-9, 1e-9), np.where(lif, 2640.0, rho_star), np.where(lif, 1.2, rho_star / k),
+                  np.where(lif, 50e9, ps), np.where(lif, 0.0, us), LIF, LIF, OUT)
+        s.run(40e-6)
+        end.append(_tension_area(s, n, ps, us, 40e-6)[0])
+    print("end p_s of intact LiF for k = 1, 4, 16, 100:", end)
+    assert abs(end[0] / ps - 1) < 0.02                 # R = 0: no pulse comes back, the LiF is at p*
+    assert np.all(np.diff(end) < -5e6) and end[-1] < -15e6
+
+
+def test_lif_air_tension_is_in_the_exact_solution_s_own_cell_averages():
+    # issue #21 (B): the tension pulse is not the scheme's flux, relaxation or non-conservative terms:
+    # started from the exact solution's 800-cell averages at the time of the scheme's first step
+    # (0.4 Δx / c0; what Godunov's exact-flux scheme holds then), the tube ends with the same tension as
+    # from the discontinuity (measured −38.2 vs −37.7 MPa at 40 us, tension areas −2.03e6 vs −2.06e6 Pa m);
+    # from the averages at 1 us (fan over 4 cells) still −31.8; at 5 us (fan over 21 cells) none (+8.5 MPa,
+    # p* = 11.5). The area of the pulse is ∝ Δx (−2.06e6, −0.95e6 at 800, 1600 cells from the
+    # discontinuity), its peak decays only by numerical diffusion. ~6 s
+    left, right = (2640.0, 0.0, 50e9), (1.2, 0.0, 1.01325e5)
+    ps, us = star_state(left, right, LIF, AIR)[:2]
+    c0 = np.sqrt(LIF.gamma * (50e9 + LIF.pinf) / 2640.0)
+    out = {}
+    for n in (800, 1600):
+        x = (np.arange(n) + 0.5) / n
+        s = _tube(n, np.where(x < 0.5, 1 - 1e-9, 1e-9), 2640.0, 1.2, np.where(x < 0.5, 50e9, 1.01325e5), 0.0, LIF, AIR,
+                  OUT)
+        s.run(40e-6)
+        out[n] = _tension_area(s, n, ps, us, 40e-6)
+    pe1, a1 = _lif_air_from_cell_averages(800, 0.4 / 800 / c0)
+    pe2, _ = _lif_air_from_cell_averages(800, 1e-6)
+    pe3, _ = _lif_air_from_cell_averages(800, 5e-6)
+    print("from the discontinuity (800, 1600):", out, "from the exact averages at step 1:", pe1, a1, "1 us:", pe2,
+          "5 us:", pe3)
+    assert out[800][0] < -30e6
+    assert abs(pe1 / out[800][0] - 1) < 0.05 and abs(a1 / out[800][1] - 1) < 0.05
+    assert pe2 < -20e6 and pe3 > 0.5 * ps
+    assert 1.8 < out[800][1] / out[1600][1] < 2.6
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="issue #21 (B): not reachable by a cell-average scheme "
+                   "on 800 cells: the exact solution's own 800-cell averages at the first step give the same tension "
+                   "(-38.2 vs -37.7 MPa at 40 us; -28.0 / -20.4 on 1600 / 3200), the reflection at the contact of the "
+                   "release's start-up pulse (see the two tests above)")
 def test_lif_air_contact_from_the_discontinuity_leaves_no_tension_with_a_1e9_trace():
     pmin, pend, ps = _lif_release_end(800, 1e-9, single=False)
     assert pend > 0.0
