@@ -17,7 +17,7 @@ EOS: LiF γ = 2.68, π = 3.1057e10 Pa ([bn] of continuum/data/lif.toml); air γ 
 import numpy as np
 import pytest
 
-from continuum.bn import BNConfig, BNSolver, StiffenedGas, mixture
+from continuum.bn import BNConfig, BNSolver, StiffenedGas, mixture, resolved_start
 from continuum.bn.exact import sample, star_state
 
 AIR = StiffenedGas(1.4, 0.0)
@@ -424,10 +424,48 @@ def test_lif_air_tension_is_in_the_exact_solution_s_own_cell_averages():
     assert 1.8 < out[800][1] / out[1600][1] < 2.6
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="issue #21 (B): not reachable by a cell-average scheme "
-                   "on 800 cells: the exact solution's own 800-cell averages at the first step give the same tension "
-                   "(-38.2 vs -37.7 MPa at 40 us; -28.0 / -20.4 on 1600 / 3200), the reflection at the contact of the "
-                   "release's start-up pulse (see the two tests above)")
-def test_lif_air_contact_from_the_discontinuity_leaves_no_tension_with_a_1e9_trace():
-    pmin, pend, ps = _lif_release_end(800, 1e-9, single=False)
-    assert pend > 0.0
+def test_lif_air_contact_with_a_resolved_start_up_leaves_no_tension_with_a_1e9_trace():
+    # issue #21 (B), the fix: the start-up of the release resolved (continuum.bn.resolved_start: the first
+    # 32 crossings of the fastest wave's cell, 4.4 us here, on a grid 8x finer, then restricted
+    # conservatively). The same tube started from the discontinuity on the 800 cells ends at -37.7 MPa and
+    # cannot do better (the test above: the exact solution's own averages give it). Measured: +7.64 MPa at
+    # 800 cells (+7.77 at 1600; with the 1e-6 trace +6.62 instead of +3.44), both kernels the same.
+    # Mass and energy are conserved through the restriction (no wave has reached the ends). ~4 s
+    left, right = (2640.0, 0.0, 50e9), (1.2, 0.0, 1.01325e5)
+    ps, us = star_state(left, right, LIF, AIR)[:2]
+    n = 800
+    x = (np.arange(n) + 0.5) / n
+    cfg = BNConfig(nr=n, nz=1, r_lo=0.0, r_hi=1.0, z_lo=0.0, z_hi=1.0, eos_s=LIF, eos_g=AIR, axisym=False, bc=dict(OUT))
+    W = np.zeros((9, 1, n))
+    W[0] = np.where(x < 0.5, 1 - 1e-9, 1e-9)
+    W[1], W[5] = 2640.0, 1.2
+    W[4] = W[8] = np.where(x < 0.5, 50e9, 1.01325e5)
+    T0 = BNSolver(cfg, W).totals()
+    s = resolved_start(cfg, W)
+    T1 = s.totals()
+    c0 = np.sqrt(LIF.gamma * (50e9 + LIF.pinf) / 2640.0)
+    assert abs(s.t / (32 / (c0 * n + c0 * 1.0)) - 1) < 1e-12   # the CFL rate: (|u| + c)/Δx + (|u| + c)/Δz, Δz = 1
+    assert abs(T1[0] / T0[0] - 1) < 1e-14 and abs(T1[3] / T0[3] - 1) < 1e-14
+    s.run(40e-6)
+    pend = _tension_area(s, n, ps, us, 40e-6)[0]
+    print("resolved start-up: end p_s of intact LiF", pend, "p*", ps)
+    assert 0.0 < pend < ps and s.n_fixes == 0
+
+
+def test_resolved_start_restricts_conservatively_in_axisymmetric_2d():
+    # the restriction of continuum.bn.resolved_start weights the fine cells by their volume r dr dz: a
+    # closed axisymmetric box (axis, walls) with a pressure and volume-fraction jump keeps its mass and
+    # energy to round-off through the refined start and the restriction (an unweighted average would not)
+    nz, nr = 4, 6
+    cfg = BNConfig(nr=nr, nz=nz, r_lo=0.0, r_hi=1e-3, z_lo=0.0, z_hi=1e-3, eos_s=LIF, eos_g=AIR, axisym=True,
+                   bc={"r_lo": "axis", "r_hi": "wall", "z_lo": "wall", "z_hi": "wall"}, kernel="reference")
+    W = np.zeros((9, nz, nr))
+    inner = (np.arange(nr) < 3)[None, :] & (np.arange(nz) < 2)[:, None]
+    W[0] = np.where(inner, 1 - 1e-6, 0.3)
+    W[1], W[5] = 2640.0, 1.2
+    W[4] = W[8] = np.where(inner, 1e9, 1e5)
+    T0 = BNSolver(cfg, W).totals()
+    s = resolved_start(cfg, W, refine=2, crossings=2.0)
+    T1 = s.totals()
+    assert s.t > 0 and s.U.shape == (9, nz, nr)
+    assert abs(T1[0] / T0[0] - 1) < 1e-13 and abs(T1[3] / T0[3] - 1) < 1e-13

@@ -10,4 +10,4 @@ The accuracy-vs-cost study of the thresholds lives on the orchestration side
 (``xcav study accuracy SCENE --model crater``).
 """
 from continuum.bn.eos import StiffenedGas, fit_stiffened_gas, gas_eos, lif_eos  # noqa: F401
-from continuum.bn.solver import BNConfig, BNSolver, mixture, prim_to_cons  # noqa: F401
+from continuum.bn.solver import BNConfig, BNSolver, mixture, prim_to_cons, resolved_start  # noqa: F401

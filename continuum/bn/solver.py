@@ -55,6 +55,10 @@ Discretization (one set of choices, used by both kernels):
 Boundaries per side: ``axis`` / ``wall`` (mirror, normal velocity flipped), ``outflow``
 (zero-gradient extrapolation: the usual first-order non-reflecting condition), ``periodic``.
 
+Start-up: :func:`resolved_start` computes the first crossings of the fastest wave on a finer grid and
+restricts conservatively (a release fan started from a discontinuity is otherwise not resolved in its
+first steps and emits a pulse of area ∝ Δx; issue #21 (B)); the default start is the cell state as given.
+
 Kernels: ``kernel="reference"`` (numpy, :mod:`continuum.bn.reference`) or ``"numba"``
 (:mod:`continuum.bn.fast`, single-threaded) — same interface, same arithmetic. With
 ``"numba"`` a step runs one fused compiled pass per RK stage (:func:`continuum.bn.fast._stage`:
@@ -430,3 +434,45 @@ class BNSolver:
         U = self.U
         return np.array([np.sum((U[1] + U[5]) * vol), np.sum((U[2] + U[6]) * vol),
                          np.sum((U[3] + U[7]) * vol), np.sum((U[4] + U[8]) * vol)])
+
+
+def resolved_start(cfg: BNConfig, W0, refine: int = 8, crossings: float = 32.0, t0: float = 0.0) -> BNSolver:
+    """A solver on ``cfg``'s grid whose state is the start-up of ``W0`` computed on a grid ``refine``
+    times finer (along every axis with more than one cell) for as long as the fastest wave of ``W0`` needs
+    to cross ``crossings`` cells of ``cfg``'s grid, t_sw = crossings / max_k((|u| + c)/Δr + (|u| + c)/Δz),
+    then restricted conservatively (volume-weighted averages of U over each coarse cell; failure time the
+    earliest of the fine cells; floors, failures and removed energy carried over).
+
+    Why (issue #21 (B), docs/BN_CALIBRATION.md "Tension in intact LiF with a 1e-9 gas trace"): a release
+    fan that starts from a discontinuity is not resolved during its first steps; the cell averages of the
+    unresolved fan are not on its isentrope — even the exact solution's own averages (Godunov's exact first
+    step) — and the grid emits a pulse of area ∝ Δx that a free surface reflects as tension in intact
+    solid. The pulse is small once the fan spans ≳ 10 coarse cells when the coarse grid takes it over
+    (LiF 50 GPa | air, 800 cells: handed over after 3 µs / 5 µs, i.e. 22 / 36 crossings of the fastest
+    wave, the LiF ends at +4.3 / +8.5 MPa instead of −37.7; refine 4, 8, 16 give the same to 0.3 MPa
+    after 3 µs). Both parameters are numbers of cells. The default solver start is unchanged (the crater
+    does not use this: its 1e-6 void filler takes up the pulse)."""
+    if refine < 1 or int(refine) != refine:
+        raise ValueError(f"refine = {refine!r}; allowed: an integer >= 1")
+    if not crossings > 0:
+        raise ValueError(f"crossings = {crossings!r}; allowed: > 0")
+    from dataclasses import replace
+    W0 = np.asarray(W0, dtype=float)
+    coarse = BNSolver(cfg, W0)
+    coarse.t = t0
+    rr = int(refine) if cfg.nr > 1 else 1
+    rz = int(refine) if cfg.nz > 1 else 1
+    fine = BNSolver(replace(cfg, nr=cfg.nr * rr, nz=cfg.nz * rz), np.repeat(np.repeat(W0, rz, axis=1), rr, axis=2))
+    fine.t = t0
+    rate = ref.max_speed(W0, coarse.dr, coarse.dz, *coarse._g)
+    fine.run(t0 + crossings / rate)
+    nq, nz, nr = W0.shape
+    vol = fine._vol                                     # (1, nr·rr): r dr dz (axisymmetric) or dr dz
+    num = (fine.U * vol).reshape(nq, nz, rz, nr, rr).sum(axis=(2, 4))
+    den = np.broadcast_to(vol, fine.U.shape[1:]).reshape(nz, rz, nr, rr).sum(axis=(1, 3))
+    coarse.U = num / den
+    coarse.t = fine.t
+    coarse.tfail = fine.tfail.reshape(nz, rz, nr, rr).min(axis=(1, 3))
+    coarse.n_fixes, coarse.n_fail = fine.n_fixes, fine.n_fail
+    coarse.e_filler_removed, coarse.p_min_solid = fine.e_filler_removed, fine.p_min_solid
+    return coarse
