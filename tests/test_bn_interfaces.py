@@ -6,8 +6,10 @@
   ideal gases with a volume-fraction jump, converge to the exact Riemann solution
   (continuum.bn.exact) with no overshoot;
 * the water–air contact stays a few cells wide (THINC in α at interface faces);
-* LiF at 50 GPa against air at 1 atm: the LiF-side contact pressure converges to p*, no
-  tension in intact LiF;
+* LiF at 50 GPa against air at 1 atm: the LiF-side contact pressure converges to p*; with a 1e-9
+  trace the tension left in intact LiF is the contact's reflection of the release's start-up pulse
+  (in the exact solution's own cell averages), and none is left with the start-up resolved
+  (continuum.bn.resolved_start);
 * relax() has no dimensional constant: a uniform gas at 0.1 Pa stays as it is, and a
   single-phase problem gives the same mixture whatever the split of the phases.
 
