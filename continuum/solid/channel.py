@@ -212,6 +212,8 @@ class ChannelSettings(SolverSettings):
     rezone_slide_wall: bool = True       # the wall nodes below the crater slide along the wall in a rezone
     rezone_every: int = 10               # ... or its thinnest cell below rezone_ratio of its size after the last
                                          # rezone; checked every this many steps
+    shear_viscosity: bool = True         # the meridian shear part of the artificial viscosity in fluid (molten or
+                                         # cracked) points: σ_rz += 2 ρ c_L c h D_rz, its work booked as heat
 
     def __post_init__(self):
         super().__post_init__()
@@ -851,6 +853,19 @@ class Crater:
                 "first_live_column_per_row": self.jw.tolist()[:64]}
 
 
+def _heat_points(mat, state, idx, de):
+    """Add the heat de (J/kg) to the EOS energy of the points idx at fixed deformation
+    (``MaterialModel.set_energy`` on those points only: p, T and phase follow, σ shifts by −Δp)."""
+    keys = [k for k in ("rho", "damage", "p", "e_v", "e", "W_s", "T", "melt_frac", "melted", "melted_ever",
+                        "sigma", "sigma_principal") if k in state]
+    sub = {k: np.asarray(state[k])[idx] for k in keys}
+    mat.set_energy(sub, sub["e_v"] + de)
+    for k in keys:
+        a = np.array(state[k], copy=True) if not isinstance(state[k], np.ndarray) else state[k]
+        a[idx] = sub[k]
+        state[k] = a
+
+
 def mesh_nodes(pb, st: ChannelSettings):
     """(node positions, first wall element) of the problem's meridian mesh: the size laws of
     ``meshes.channel`` with the settings' h_wall / h_surf, else r_wall(0) / n_wall (what
@@ -1039,6 +1054,52 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         f = (np.asarray(state["damage"], float) >= 0.5) | np.asarray(state["melted"], bool)
         return f.reshape(n_c, n_pt).mean(axis=1) >= 0.5
 
+    use_shear = bool(use_visc and st.shear_viscosity)
+    pend = np.zeros(n_q)                  # shear-viscous heat per unit mass not yet handed to the EOS (J/kg)
+    s_q = np.zeros(n_q)
+    pw_q = np.zeros(n_q)
+    C_sh = np.zeros((n_node, 2))
+    shear_on = [False]
+    n_shear_limited = [0]                 # cell·steps where the stability limit reduced the shear viscosity
+    heat_tol = 1e-9 * float(mat.c0) ** 2  # J/kg: the pending heat is handed to the EOS above this (exact booking)
+    E_shear = 0.0
+
+    def shear_stress(sig_, u_new_, v_, dt_, rho_c_, h_):
+        """The viscous shear stress of the fluid points added to σ_rz = σ_zr (a copy of sig_), its power
+        booked as pending heat; heat above heat_tol handed to the EOS (``MaterialModel.set_energy`` on
+        those points: p, T, phase follow, σ shifted by −Δp)."""
+        nonlocal E_shear
+        from continuum.solid import channel_kernel as ck
+        fluid = ((np.asarray(state["damage"], float) >= 0.5) | np.asarray(state["melted"], bool)) & live_q
+        mu = rho_c_ * cl * c_c * h_
+        ck.shear_viscosity(el.n_pt, *el.P[:4], ops.W, np.ascontiguousarray(v_[:, 0]),
+                           np.ascontiguousarray(v_[:, 1]), *el.Fq[:4], el.J0, mu, fluid.astype(np.uint8),
+                           s_q, pw_q, C_sh)
+        # limited to what the explicit step carries: per cell the factor that keeps every one of its
+        # nodes' damping rate C_a / M_a below 2 cfl / (1.1 dt) (the next step is at most 1.1 dt)
+        Cm = np.max(C_sh, axis=1)
+        with np.errstate(divide="ignore"):
+            ratio = np.where(Cm > 0, 2.0 * st.cfl * M / (1.1 * dt_ * np.where(Cm > 0, Cm, 1.0)), np.inf)
+        fcell = np.minimum(np.min(ratio[ops.cells], axis=1), 1.0)
+        lim = fcell < 1.0
+        if lim.any():
+            s_q[:] *= fcell[cell_of_q]
+            pw_q[:] *= fcell[cell_of_q]
+            n_shear_limited[0] += int(lim.sum())
+        shear_on[0] = True
+        de = pw_q * dt_ / rho0
+        pend[:] += de
+        E_shear += float(np.dot(ops.W * rho0, de))
+        idx = np.flatnonzero(pend > heat_tol)
+        if len(idx):
+            _heat_points(mat, state, idx, pend[idx])
+            pend[idx] = 0.0
+            sig_ = np.asarray(state["sigma"], float)
+        out = np.array(sig_, float, copy=True)
+        out[:, 0, 1] += s_q
+        out[:, 1, 0] += s_q
+        return out
+
     def erode_inverted(u_new, v_, t_):
         """Kinematics of u_new; inverted cells that are crater ejecta (``Crater``) are eroded and the
         kinematics redone; returns the live minimum (<= 0: an inverted cell that is not ejecta)."""
@@ -1048,7 +1109,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             fc = failed_cells()
             if len(bad) == 0:
                 return m
-            ie = (ops.W * rho0 * (np.asarray(state["e"]) - e_ref)).reshape(n_c, n_pt).sum(axis=1)
+            ie = (ops.W * rho0 * (np.asarray(state["e"]) - e_ref + pend)).reshape(n_c, n_pt).sum(axis=1)
             for cb in bad[np.lexsort((crater.col[bad], crater.row[bad]))]:
                 chain = crater.ejecta(cb, v_, fc)
                 if chain is None:
@@ -1067,7 +1128,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             thin = np.flatnonzero(alive_b & (h_ < st.erosion_thinning * h_ref))
             if len(thin):
                 fc = failed_cells()
-                ie = (ops.W * rho0 * (np.asarray(state["e"]) - e_ref)).reshape(n_c, n_pt).sum(axis=1)
+                ie = (ops.W * rho0 * (np.asarray(state["e"]) - e_ref + pend)).reshape(n_c, n_pt).sum(axis=1)
                 for c in thin:
                     k_, j_ = int(crater.row[c]), int(crater.col[c])
                     if fc[c] and crater.open_to_crater(k_, j_) and crater.leaving(c, v_):
@@ -1191,10 +1252,10 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
 
     def rezone_now():
         """Rezone and remap (``WallRezone.apply``), then rebuild what depends on the reference mesh."""
-        nonlocal el, u, v, M, f_int, f_ext, f_wall, J0_old, qv_c, c_q, c_c, h_c, dt, e_ref, E_remap, sig
+        nonlocal el, u, v, M, f_int, f_ext, f_wall, J0_old, qv_c, c_q, c_c, h_c, dt, e_ref, E_remap, sig, pend
         q0c, th0c = rezone_measure()
         q0 = float(q0c.min())
-        res = rz.apply(ops, u, v, M, state, mat, alive_b, point_fields={"e_ref": e_ref},
+        res = rz.apply(ops, u, v, M, state, mat, alive_b, point_fields={"e_ref": e_ref, "pend": pend},
                        cell_fields={"qv": qv_c}, fix_z=fix_z)
         if res is None:
             rz.q_last_c, rz.thin_last_c = q0c, th0c       # wait for the mesh to get worse
@@ -1211,6 +1272,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             raise SolverError(f"channel: the wall-layer rezone left an inverted cell at t={t*1e9:.4g} ns")
         crz.material_consistency(state, mat, el.F, res["points"])
         e_ref = np.ascontiguousarray(res["point_fields"]["e_ref"])
+        pend = np.ascontiguousarray(res["point_fields"]["pend"])
         qv_c = res["cell_fields"]["qv"]
         J0_old = np.where(alive_b, el.J0, 1.0)
         sig = np.asarray(state["sigma"], float)
@@ -1256,6 +1318,9 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             if crater is not None and crater.n_eroded:
                 qv_c[~alive_b] = 0.0
             sig = mat.update(state, Fbar, dt, q=qv_c[cell_of_q])
+            shear_on[0] = False
+            if use_shear and rz is not None and t >= rz_start:
+                sig = shear_stress(sig, u_new, v, dt, rho_c, h_c)
         else:
             sig = mat.update(state, Fbar, dt)
         J0_old = J0.copy()
@@ -1321,7 +1386,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             next_hist += dt_hist
             own = slice(0, ops.n_owned)
             KE_l = 0.5 * float(np.sum(M[own, None] * v_int[own] ** 2))
-            IE_l = float(np.dot(ops.W * rho0 * live_q, np.asarray(state["e"]) - e_ref))
+            IE_l = float(np.dot(ops.W * rho0 * live_q, np.asarray(state["e"]) - e_ref + pend))
             # the works are sums of this rank's partial forces over its local dofs
             sums = comm.allreduce(np.array([KE_l, IE_l, W_p, W_out, W_damp, W_int]), op=MPI.SUM)
             KE, IE = float(sums[0]), float(sums[1])
@@ -1362,6 +1427,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             "t_end": t_end, "h_wall": h_wall, "piston": law.describe(),
             "erosion": crater.describe() if crater is not None else None,
             "geometry": "sphere" if sphere else "channel",
+            "shear_viscosity_J": E_shear, "shear_viscosity_limited": n_shear_limited[0],
             "rezone": ({"n_rezone": sum(1 for r in rz_log if r[1] > 0), "layer_m": rz.D,
                         "events": rz_log[-200:], "remap_J": E_remap} if rz is not None else None),
             "validity": [("the wall layer is rezoned (ALE, first-order conservative remap of the cell fields: "

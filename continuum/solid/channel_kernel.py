@@ -194,3 +194,49 @@ def visc_length(X, u, v, cells, h):
         w = abs(ar * pr + az * pz) + abs(br * pr + bz * pz)
         h[c] = A / w if w > 0.0 else math.sqrt(A)
     return h
+
+
+@njit(cache=True)
+def shear_viscosity(n_pt, ip, ix, dR, dZ, W, vr, vz, Frr, Frz, Fzr, Fzz, J0, mu, fluid, s, power, C):
+    """The meridian shear part of the artificial viscosity at the points of the fluid cells
+    (``fluid`` (n_q,) uint8: no shear stiffness — molten or cracked): the rate D_rz = ½ (L_rz + L_zr)
+    of L = (∂v/∂X) F^{-1} (v the step's velocity, F the points' unbarred 2×2 block), the viscous
+    shear stress s = 2 μ_c D_rz (added to σ_rz = σ_zr for the forces) and its power per reference
+    volume J0_c · 2 s D_rz = 4 J0_c μ_c D_rz² ≥ 0 (the heat the caller books). Elsewhere s = power = 0.
+    ``C`` (n_node, 2): the Gershgorin bound of the viscous damping matrix per nodal dof,
+    Σ_q W J0 μ |g_a| Σ_b |g_b| (g = ∇_x φ of the rz shear: the z gradient for v_r, the r gradient
+    for v_z); the explicit (lagged-velocity) step is stable for dt < 2 M_a / C_a."""
+    C[:, :] = 0.0
+    for q in range(Frr.shape[0]):
+        if not fluid[q]:
+            s[q] = 0.0
+            power[q] = 0.0
+            continue
+        w = W[q]
+        d2 = Frr[q] * Fzz[q] - Frz[q] * Fzr[q]
+        i_rr = Fzz[q] / d2
+        i_rz = -Frz[q] / d2
+        i_zr = -Fzr[q] / d2
+        i_zz = Frr[q] / d2
+        D2 = 0.0                     # 2 D_rz = Σ_a v_r,a g_z,a + v_z,a g_r,a
+        sr = 0.0
+        sz = 0.0
+        for k in range(ip[q], ip[q + 1]):
+            j = ix[k]
+            gr = (dR[k] * i_rr + dZ[k] * i_zr) / w
+            gz = (dR[k] * i_rz + dZ[k] * i_zz) / w
+            D2 += vr[j] * gz + vz[j] * gr
+            sr += abs(gz)
+            sz += abs(gr)
+        cc = q // n_pt
+        D = 0.5 * D2
+        s[q] = 2.0 * mu[cc] * D
+        power[q] = J0[cc] * 2.0 * s[q] * D
+        wm = w * J0[cc] * mu[cc]
+        tot = sr + sz
+        for k in range(ip[q], ip[q + 1]):
+            j = ix[k]
+            gr = (dR[k] * i_rr + dZ[k] * i_zr) / w
+            gz = (dR[k] * i_rz + dZ[k] * i_zz) / w
+            C[j, 0] += wm * abs(gz) * tot
+            C[j, 1] += wm * abs(gr) * tot

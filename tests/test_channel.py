@@ -1,0 +1,96 @@
+"""The meridian shear part of the channel's artificial viscosity (``channel_kernel.shear_viscosity``,
+``ChannelSettings.shear_viscosity``): in fluid points (molten or cracked, no shear stiffness) a
+viscous shear stress s = 2 μ D_rz, μ = ρ c_L c h (the bulk q's linear coefficient), its power booked
+as heat. A node-row zigzag of v_r (the molten wall's isochoric mesh mode) decays at the exact rate
+of the lumped-mass chain, 4 ν / h² (ν = μ/ρ); the kinetic energy it loses is the booked heat; a
+z-invariant (strip) flow, a rigid axial translation and a homogeneous radial expansion carry no shear
+stress."""
+from mpi4py import MPI  # noqa: F401  (before dolfinx)
+
+import math
+
+import numpy as np
+
+from continuum.solid.viscosity import C_LIN
+
+
+def _block(h=0.1e-6, r0=50e-6, n_r=3, n_z=10):
+    """A uniform block of square cells h × h far from the axis (R in [r0, r0 + n_r h], Z in [0, n_z h])."""
+    from continuum.solid.channel import Element, MeridianOperators
+    from meshes.channel import channel_nodes, meridian_mesh
+    nodes = channel_nodes(r0, r0 + n_r * h, n_z * h, h, h, 1.0, 1.0, h, h)
+    ops = MeridianOperators(meridian_mesh(MPI.COMM_SELF, nodes), 2638.0)
+    return ops, Element(ops)
+
+
+def _shear(ops, el, v, mu):
+    from continuum.solid import channel_kernel as ck
+    n_q = len(ops.W)
+    s, pw, C = np.zeros(n_q), np.zeros(n_q), np.zeros((len(ops.X), 2))
+    ck.shear_viscosity(el.n_pt, *el.P[:4], ops.W, np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]),
+                       *el.Fq[:4], el.J0, mu, np.ones(n_q, np.uint8), s, pw, C)
+    _shear.C = C
+    return s, pw
+
+
+def test_zigzag_mode_decays_at_the_chain_rate_and_its_work_is_the_booked_heat():
+    h, rho, c = 0.1e-6, 2638.0, 5150.0
+    ops, el = _block(h)
+    X = ops.X
+    el.kinematics(np.zeros_like(X))
+    mu = np.full(ops.n_cells, rho * C_LIN * c * h)
+    lam = 4.0 * (mu[0] / rho) / h ** 2                    # velocity decay rate of the (−1)^k mode, 1/s
+    row = np.rint(X[:, 1] / h).astype(int)
+    A = 10.0
+    v = np.zeros_like(X)
+    v[:, 0] = A * (-1.0) ** row
+    M = ops.M
+    KE0 = 0.5 * float(np.sum(M * v[:, 0] ** 2))
+    dt = 0.01 / lam
+    n = 100
+    heat = 0.0
+    sig = np.zeros((len(ops.W), 3, 3))
+    # v_r only (v_z held 0: the block's free R faces would otherwise carry the shear traction into v_z):
+    # the (−1)^k mode is then an exact eigenmode of the lumped free–free chain along Z
+    for _ in range(n):                                     # v' = −f(v)/M, midpoint in time (u fixed)
+        s, pw = _shear(ops, el, v, mu)
+        sig[:, 0, 1] = sig[:, 1, 0] = s
+        f = el.force(sig, np.zeros(ops.n_cells)).copy()
+        f[:, 1] = 0.0
+        vh = v - 0.5 * dt * f / M[:, None]
+        s, pw = _shear(ops, el, vh, mu)
+        sig[:, 0, 1] = sig[:, 1, 0] = s
+        f = el.force(sig, np.zeros(ops.n_cells)).copy()
+        f[:, 1] = 0.0
+        heat += dt * float(np.dot(ops.W, pw))
+        # the viscous force's power is the booked one at the same velocity
+        assert abs(float(np.sum(f * vh)) - float(np.dot(ops.W, pw))) < 1e-9 * float(np.dot(ops.W, pw))
+        v = v - dt * f / M[:, None]
+    # the step bound's Gershgorin estimate of the damping rate is above the mode's true rate, not far
+    s, pw = _shear(ops, el, v, mu)
+    rate = _shear.C[:, 0] / M
+    assert lam <= rate.max() <= 4.0 * lam, (rate.max() / lam)
+    amp = v[:, 0] * (-1.0) ** row
+    ratio = amp / A
+    assert np.allclose(ratio, math.exp(-lam * n * dt), rtol=2e-3), (ratio.min(), ratio.max(), math.exp(-lam * n * dt))
+    KE1 = 0.5 * float(np.sum(M * v[:, 0] ** 2))
+    assert abs((KE0 - KE1) - heat) < 2e-3 * (KE0 - KE1)    # the kinetic energy lost is the booked heat
+    assert KE1 < 0.2 * KE0
+
+
+def test_strip_translation_and_radial_expansion_carry_no_shear_stress():
+    h = 0.1e-6
+    ops, el = _block(h)
+    X = ops.X
+    R = X[:, 0]
+    u = np.stack([0.3e-6 * (R / R.max()) ** 2, np.zeros_like(R)], axis=1)   # a z-invariant deformed strip
+    assert el.kinematics(u) > 0
+    mu = np.full(ops.n_cells, 1.0)
+    for v in (np.stack([300.0 * (R.min() / R), np.zeros_like(R)], axis=1),      # the strip's radial flow
+              np.stack([np.zeros_like(R), np.full_like(R, 500.0)], axis=1)):    # rigid axial translation
+        s, pw = _shear(ops, el, v, mu)
+        assert np.max(np.abs(s)) < 1e-3, np.max(np.abs(s))     # round-off of rates ~ 1e7 1/s
+    # a homogeneous in-plane expansion x = (1 + a t) X: L = a I, no D_rz
+    el.kinematics(np.zeros_like(X))
+    s, pw = _shear(ops, el, 1e6 * X, mu)
+    assert np.max(np.abs(s)) < 1e-9 * 1e6 and np.all(pw >= 0)
