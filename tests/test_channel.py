@@ -94,3 +94,53 @@ def test_strip_translation_and_radial_expansion_carry_no_shear_stress():
     el.kinematics(np.zeros_like(X))
     s, pw = _shear(ops, el, 1e6 * X, mu)
     assert np.max(np.abs(s)) < 1e-9 * 1e6 and np.all(pw >= 0)
+
+
+def _edge(ops, v, k, fluid=None):
+    from continuum.solid import channel_kernel as ck
+    n_c = ops.n_cells
+    f, P, C = np.zeros((len(ops.X), 2)), np.zeros(n_c), np.zeros(len(ops.X))
+    fl = np.ones(n_c, np.uint8) if fluid is None else fluid
+    ck.edge_shear(ops.X, np.zeros_like(ops.X), np.ascontiguousarray(v), np.ascontiguousarray(ops.cells, np.int64),
+                  fl, k, f, P, C)
+    return f, P, C
+
+
+def test_edge_viscosity_damps_the_zigzag_at_the_same_rate_and_books_its_work():
+    """The edge form (``channel_kernel.edge_shear``): on square cells the (−1)^k zigzag of v_r decays at
+    4 c_L c / h — the tensor form's rate 4 ν/h² with ν = c_L c h — with no axial force; the work of its
+    forces is the booked power; strip flow, translation and homogeneous expansion feel no force."""
+    h, rho, c = 0.1e-6, 2638.0, 5150.0
+    ops, el = _block(h, r0=500e-6)
+    X = ops.X
+    k = np.full(ops.n_cells, rho * C_LIN * c)
+    lam = 4.0 * C_LIN * c / h
+    row = np.rint(X[:, 1] / h).astype(int)
+    A = 10.0
+    v = np.zeros_like(X)
+    v[:, 0] = A * (-1.0) ** row
+    M = ops.M
+    KE0 = 0.5 * float(np.sum(M[:, None] * v ** 2))
+    f, P, C = _edge(ops, v, k)
+    assert np.max(np.abs(f[:, 1])) < 1e-12 * np.max(np.abs(f[:, 0]))
+    assert np.allclose(-f[:, 0] / (M * v[:, 0]), lam, rtol=5e-3)
+    assert lam <= (C / M).max() <= 4.0 * lam
+    dt, n, heat = 0.01 / lam, 100, 0.0
+    for _ in range(n):                                     # midpoint in time
+        f, P, C = _edge(ops, v, k)
+        vh = v + 0.5 * dt * f / M[:, None]
+        f, P, C = _edge(ops, vh, k)
+        assert abs(float(np.sum(f * vh)) + P.sum()) < 1e-9 * P.sum()
+        heat += dt * P.sum()
+        v = v + dt * f / M[:, None]
+    assert np.allclose(v[:, 0] * (-1.0) ** row / A, math.exp(-lam * n * dt), rtol=5e-3)
+    KE1 = 0.5 * float(np.sum(M[:, None] * v ** 2))
+    assert abs((KE0 - KE1) - heat) < 2e-3 * (KE0 - KE1)
+    R = X[:, 0]
+    for w in (np.stack([300.0 * (R.min() / R), np.zeros_like(R)], axis=1),
+              np.stack([np.zeros_like(R), np.full_like(R, 500.0)], axis=1), 1e6 * X):
+        f, P, C = _edge(ops, w, k)
+        assert np.max(np.abs(f)) < 1e-9 * np.max(np.abs(k)) * h * 2 * math.pi * R.max() * 1e3
+    # not in the cells that are not fluid
+    f, P, C = _edge(ops, v, k, fluid=np.zeros(ops.n_cells, np.uint8))
+    assert not f.any() and not P.any()

@@ -212,8 +212,10 @@ class ChannelSettings(SolverSettings):
     rezone_slide_wall: bool = True       # the wall nodes below the crater slide along the wall in a rezone
     rezone_every: int = 10               # ... or its thinnest cell below rezone_ratio of its size after the last
                                          # rezone; checked every this many steps
-    shear_viscosity: bool = True         # the meridian shear part of the artificial viscosity in fluid (molten or
-                                         # cracked) points: σ_rz += 2 ρ c_L c h D_rz, its work booked as heat
+    shear_viscosity: str = "edge"        # the shear part of the artificial viscosity in fluid (molten or cracked)
+                                         # cells, with the rezone: "edge" (ρ c_L c Δv_⊥ on every edge's dual face,
+                                         # channel_kernel.edge_shear), "tensor" (σ_rz += 2 ρ c_L c h D_rz at the
+                                         # points), "off"; its work booked as heat
 
     def __post_init__(self):
         super().__post_init__()
@@ -231,6 +233,8 @@ class ChannelSettings(SolverSettings):
             raise InputError("ChannelSettings.ejecta_cone_deg", self.ejecta_cone_deg, "an angle in (0, 90] degrees")
         if not (isinstance(self.erosion_thinning, (int, float)) and 0.0 <= self.erosion_thinning < 1.0):
             raise InputError("ChannelSettings.erosion_thinning", self.erosion_thinning, "a fraction in [0, 1)")
+        if self.shear_viscosity not in ("edge", "tensor", "off"):
+            raise InputError("ChannelSettings.shear_viscosity", self.shear_viscosity, "one of 'edge', 'tensor', 'off'")
         if not (isinstance(self.n_theta, int) and self.n_theta >= 2):
             raise InputError("ChannelSettings.n_theta", self.n_theta, "an integer >= 2")
 
@@ -1054,7 +1058,8 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         f = (np.asarray(state["damage"], float) >= 0.5) | np.asarray(state["melted"], bool)
         return f.reshape(n_c, n_pt).mean(axis=1) >= 0.5
 
-    use_shear = bool(use_visc and st.shear_viscosity)
+    use_shear = use_visc and st.shear_viscosity == "tensor"
+    use_edge = use_visc and st.shear_viscosity == "edge"
     pend = np.zeros(n_q)                  # shear-viscous heat per unit mass not yet handed to the EOS (J/kg)
     s_q = np.zeros(n_q)
     pw_q = np.zeros(n_q)
@@ -1099,6 +1104,39 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         out[:, 0, 1] += s_q
         out[:, 1, 0] += s_q
         return out
+
+    f_edge = np.zeros((n_node, 2))
+    P_edge = np.zeros(n_c)
+    C_edge = np.zeros(n_node)
+    cells_i64 = np.ascontiguousarray(ops.cells, dtype=np.int64)
+    V_c = ops.W.reshape(n_c, n_pt).sum(axis=1)
+
+    def edge_force(u_new_, v_, dt_, rho_c_):
+        """The edge shear viscosity's nodal forces (``channel_kernel.edge_shear``) of the failed live
+        cells, limited per cell to what the explicit step carries (every node's damping rate C/M below
+        2 cfl / (1.1 dt)); its power booked as pending heat (uniform per unit mass over the cell's points),
+        heat above heat_tol handed to the EOS."""
+        nonlocal E_shear
+        from continuum.solid import channel_kernel as ck
+        fl = (failed_cells() & alive_b).astype(np.uint8)
+        k = rho_c_ * cl * c_c
+        uu, vv = np.ascontiguousarray(u_new_), np.ascontiguousarray(v_)
+        ck.edge_shear(ops.X, uu, vv, cells_i64, fl, k, f_edge, P_edge, C_edge)
+        with np.errstate(divide="ignore"):
+            ratio = np.where(C_edge > 0, 2.0 * st.cfl * M / (1.1 * dt_ * np.where(C_edge > 0, C_edge, 1.0)), np.inf)
+        fcell = np.minimum(np.min(ratio[ops.cells], axis=1), 1.0)
+        lim = fcell < 1.0
+        if lim.any():
+            n_shear_limited[0] += int(lim.sum())
+            ck.edge_shear(ops.X, uu, vv, cells_i64, fl, k * fcell, f_edge, P_edge, C_edge)
+        de = np.repeat(P_edge * dt_ / (rho0 * V_c), n_pt)
+        pend[:] += de
+        E_shear += float(P_edge.sum() * dt_)
+        idx = np.flatnonzero(pend > heat_tol)
+        if len(idx):
+            _heat_points(mat, state, idx, pend[idx])
+            pend[idx] = 0.0
+        return f_edge
 
     def erode_inverted(u_new, v_, t_):
         """Kinematics of u_new; inverted cells that are crater ejecta (``Crater``) are eroded and the
@@ -1287,6 +1325,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         rz_log.append((float(t), len(res["moved"]), q0, float(q1c.min()), float(res["dKE"]), res["KE0"]))
 
     u_new_dbg = [u]
+    edge_on = False
     while t < t_end - 1e-30:
         t0 = tp()
         n_steps += 1
@@ -1321,12 +1360,18 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             shear_on[0] = False
             if use_shear and rz is not None and t >= rz_start:
                 sig = shear_stress(sig, u_new, v, dt, rho_c, h_c)
+            edge_on = use_edge and rz is not None and t >= rz_start
+            if edge_on:
+                fe = edge_force(u_new, v, dt, rho_c)
+                sig = np.asarray(state["sigma"], float)
         else:
             sig = mat.update(state, Fbar, dt)
         J0_old = J0.copy()
         t2 = tp()
         timers["constitutive"] += t2 - t1
         f_int_new = el.force(sig, qv_c).copy()
+        if use_visc and edge_on:
+            f_int_new -= fe                # the edge viscosity's force on the nodes (its work is in W_int)
         f_ext_new, f_wall_new = ext_force(t_new, u_new, v)
         t3 = tp()
         timers["forces"] += t3 - t2

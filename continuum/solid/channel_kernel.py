@@ -240,3 +240,57 @@ def shear_viscosity(n_pt, ip, ix, dR, dZ, W, vr, vz, Frr, Frz, Fzr, Fzz, J0, mu,
             gz = (dR[k] * i_rz + dZ[k] * i_zz) / w
             C[j, 0] += wm * abs(gz) * tot
             C[j, 1] += wm * abs(gr) * tot
+
+
+@njit(cache=True)
+def edge_shear(X, u, v, cells, fluid, k, f, P, C):
+    """The edge shear viscosity of the fluid cells (``fluid`` (n_c,) uint8), after the edge viscosity
+    of Caramana, Shashkov & Whalen (1998, J. Comput. Phys. 144, 70) applied to the edges' rotation
+    instead of their compression: on every edge (a, b) of a fluid cell, with t the current unit edge
+    vector and n ⊥ t, the part of the velocity difference across it Δv_⊥ = (v_b − v_a)·n is resisted
+    by the force k_c L_d 2π r_m Δv_⊥ n on a (and its opposite on b): a viscous shear stress
+    ρ c_L c Δv_⊥ (the linear viscosity ρ c_L c ℓ on the velocity gradient Δv_⊥/ℓ along the edge, ℓ its
+    length: the length along the wave) on the edge's dual face (from the cell centre to the edge's
+    midpoint, length L_d, at radius r_m). ``k`` (n_c,) = ρ c_L c. Its power P_c = Σ k L_d 2π r_m Δv_⊥²
+    ≥ 0 per cell (the heat the caller books). A uniform translation, a homogeneous expansion and a
+    z-invariant radial flow have Δv_⊥ = 0 on every edge of a structured (r, z) mesh. ``C`` (n_node,)
+    the Gershgorin bound of the damping matrix per node (2 Σ k L_d 2π r_m): stable for dt < 2 M/C."""
+    f[:, :] = 0.0
+    C[:] = 0.0
+    for c in range(cells.shape[0]):
+        P[c] = 0.0
+        if not fluid[c]:
+            continue
+        xcr = 0.0
+        xcz = 0.0
+        for i in range(4):
+            xcr += 0.25 * (X[cells[c, i], 0] + u[cells[c, i], 0])
+            xcz += 0.25 * (X[cells[c, i], 1] + u[cells[c, i], 1])
+        for e in range(4):
+            if e == 0:
+                a, b = cells[c, 0], cells[c, 1]
+            elif e == 1:
+                a, b = cells[c, 2], cells[c, 3]
+            elif e == 2:
+                a, b = cells[c, 0], cells[c, 2]
+            else:
+                a, b = cells[c, 1], cells[c, 3]
+            ar, az = X[a, 0] + u[a, 0], X[a, 1] + u[a, 1]
+            br, bz = X[b, 0] + u[b, 0], X[b, 1] + u[b, 1]
+            er, ez = br - ar, bz - az
+            ell = math.hypot(er, ez)
+            if ell <= 0.0:
+                continue
+            nr, nz = -ez / ell, er / ell
+            mr, mz = 0.5 * (ar + br), 0.5 * (az + bz)
+            Ld = math.hypot(xcr - mr, xcz - mz)
+            kk = k[c] * Ld * 2.0 * math.pi * mr
+            dvp = (v[b, 0] - v[a, 0]) * nr + (v[b, 1] - v[a, 1]) * nz
+            fr, fz = kk * dvp * nr, kk * dvp * nz
+            f[a, 0] += fr
+            f[a, 1] += fz
+            f[b, 0] -= fr
+            f[b, 1] -= fz
+            P[c] += kk * dvp * dvp
+            C[a] += 2.0 * kk
+            C[b] += 2.0 * kk
