@@ -144,3 +144,78 @@ def test_edge_viscosity_damps_the_zigzag_at_the_same_rate_and_books_its_work():
     # not in the cells that are not fluid
     f, P, C = _edge(ops, v, k, fluid=np.zeros(ops.n_cells, np.uint8))
     assert not f.any() and not P.any()
+
+
+def test_z_invariant_strip_is_unchanged_by_the_shear_viscosity():
+    """The z-invariant strip at 390 µm (ξ2, the LiF model: its wall melts; gas piston; the wall-layer
+    rezone on, so the shear viscosity acts from D/c_L on) to 1 ns: with the shear viscosity (tensor
+    and edge forms) and without it the wall radius agrees to round-off — a z-invariant flow has no
+    D_rz and no edge rotation (the issue's strip vs slice checks therefore stand unchanged)."""
+    from lif_testdata import lif_model_data
+    from coupling.beam import Beam
+    from continuum.solid.channel import ChannelProblem, ChannelSettings, run_channel
+    from continuum.solid.piston import piston_params
+    from continuum.solid.problem import solid_material
+    mat = lif_model_data()
+    beam = Beam(pulse_energy=81e-6, fwhm=0.41e-6, photon_energy_eV=9000.0, m2=3.0, formula="LiF",
+                density=2638.0, attenuation_length=475e-6)
+    z = 390e-6
+    rb, xi = float(beam.r_beam(z)), float(beam.xi_axis(z))
+    hz = rb / 4
+    runs = {}
+    for sv in ("off", "tensor", "edge"):
+        runs[sv] = run_channel(ChannelProblem(material=solid_material(mat), piston=piston_params(mat), r_wall=rb, xi=xi,
+                                              depth0=z, z_max=2 * hz, r_out=20e-6, surface_bc="roller", t_end=1e-9),
+                               ChannelSettings(n_wall=4, grading=1.1, h_max=1e-6, n_history=100, h_surf=0.999 * hz,
+                                               grading_z=1.0, rezone_wall=True, shear_viscosity=sv))
+    r0 = runs["off"].r_wall
+    assert r0[-1, 0] > 4 * rb                              # it expanded (and melted) past the rezone's start
+    for sv in ("tensor", "edge"):
+        assert np.max(np.abs(runs[sv].r_wall - r0)) < 1e-12 * r0.max(), sv
+        assert runs[sv].info["shear_viscosity_J"] < 1e-12 * runs[sv].energy["piston_work"][-1]
+
+
+def test_shear_viscosity_setting_is_checked():
+    import pytest
+    from continuum.solid.channel import ChannelSettings
+    from xcav.errors import InputError
+    with pytest.raises(InputError, match="shear_viscosity"):
+        ChannelSettings(shear_viscosity="on")
+
+
+def _hg(ops, u, v, k, h):
+    from continuum.solid import channel_kernel as ck
+    n_c = ops.n_cells
+    f, P, C = np.zeros((len(ops.X), 2)), np.zeros(n_c), np.zeros(len(ops.X))
+    ck.hourglass_viscosity(ops.X, np.ascontiguousarray(u), np.ascontiguousarray(v),
+                           np.ascontiguousarray(ops.cells, np.int64), np.ones(n_c, np.uint8), k, h, f, P, C)
+    return f, P, C
+
+
+def test_hourglass_viscosity_damps_the_checkerboard_and_leaves_linear_fields_alone():
+    """The viscous hourglass resistance (``channel_kernel.hourglass_viscosity``): the checkerboard
+    v_r = A (−1)^{row+col} (every cell's bilinear hourglass, the fluid cell's zero-energy mode) decays
+    at 4 c_L c / h on square cells, its force's work is the booked power; on a randomly distorted
+    mesh any linear velocity field (translation, expansion, shear, rotation) feels no force."""
+    h, rho, c = 0.1e-6, 2638.0, 5150.0
+    ops, el = _block(h, r0=500e-6)
+    X = ops.X
+    k = np.full(ops.n_cells, rho * C_LIN * c)
+    hh = np.full(ops.n_cells, h)
+    lam = 4.0 * C_LIN * c / h
+    idx = np.rint((X - X.min(axis=0)) / h).astype(int)
+    v = np.zeros_like(X)
+    v[:, 0] = 10.0 * (-1.0) ** (idx[:, 0] + idx[:, 1])
+    M = ops.M
+    f, P, C = _hg(ops, np.zeros_like(X), v, k, hh)
+    assert np.allclose(-f[:, 0] / (M * v[:, 0]), lam, rtol=5e-3)
+    assert np.max(np.abs(f[:, 1])) < 1e-12 * np.max(np.abs(f[:, 0]))
+    assert abs(float(np.sum(f * v)) + P.sum()) < 1e-12 * P.sum()
+    assert lam <= (C / M).max() <= 4.0 * lam
+    rng = np.random.default_rng(1)
+    u = 0.2 * h * (rng.random(X.shape) - 0.5)
+    xc = X + u
+    for L in ([[1.0, 0.0], [0.0, 1.0]], [[0.0, 1.0], [0.0, 0.0]], [[0.0, 1.0], [-1.0, 0.0]], [[0.3, -0.7], [0.2, 0.5]]):
+        w = 1e9 * xc @ np.asarray(L).T + np.array([30.0, -50.0])
+        f, P, C = _hg(ops, u, w, k, hh)
+        assert np.max(np.abs(f)) < 1e-9 * float(k[0]) * 2 * math.pi * 501e-6 * h * 1e3, L

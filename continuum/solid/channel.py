@@ -212,10 +212,13 @@ class ChannelSettings(SolverSettings):
     rezone_slide_wall: bool = True       # the wall nodes below the crater slide along the wall in a rezone
     rezone_every: int = 10               # ... or its thinnest cell below rezone_ratio of its size after the last
                                          # rezone; checked every this many steps
-    shear_viscosity: str = "edge"        # the shear part of the artificial viscosity in fluid (molten or cracked)
+    shear_viscosity: str = "off"         # the shear part of the artificial viscosity in fluid (molten or cracked)
                                          # cells, with the rezone: "edge" (ρ c_L c Δv_⊥ on every edge's dual face,
                                          # channel_kernel.edge_shear), "tensor" (σ_rz += 2 ρ c_L c h D_rz at the
                                          # points), "off"; its work booked as heat
+    hourglass_viscosity: bool = False    # with the rezone: the viscous hourglass resistance of the fluid cells
+                                         # (channel_kernel.hourglass_viscosity, Flanagan & Belytschko 1981, the
+                                         # bulk q's linear coefficient), its work booked as heat
 
     def __post_init__(self):
         super().__post_init__()
@@ -1060,6 +1063,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
 
     use_shear = use_visc and st.shear_viscosity == "tensor"
     use_edge = use_visc and st.shear_viscosity == "edge"
+    use_hg = use_visc and st.hourglass_viscosity
     pend = np.zeros(n_q)                  # shear-viscous heat per unit mass not yet handed to the EOS (J/kg)
     s_q = np.zeros(n_q)
     pw_q = np.zeros(n_q)
@@ -1111,24 +1115,30 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
     cells_i64 = np.ascontiguousarray(ops.cells, dtype=np.int64)
     V_c = ops.W.reshape(n_c, n_pt).sum(axis=1)
 
-    def edge_force(u_new_, v_, dt_, rho_c_):
-        """The edge shear viscosity's nodal forces (``channel_kernel.edge_shear``) of the failed live
-        cells, limited per cell to what the explicit step carries (every node's damping rate C/M below
-        2 cfl / (1.1 dt)); its power booked as pending heat (uniform per unit mass over the cell's points),
-        heat above heat_tol handed to the EOS."""
+    def cell_visc_force(kind, u_new_, v_, dt_, rho_c_):
+        """The nodal forces of a cell-wise viscosity of the failed live cells (``channel_kernel.edge_shear``
+        or ``hourglass_viscosity``), limited per cell to what the explicit step carries (every node's
+        damping rate C/M below 2 cfl / (1.1 dt)); its power booked as pending heat (uniform per unit
+        mass over the cell's points), heat above heat_tol handed to the EOS. Returns a copy."""
         nonlocal E_shear
         from continuum.solid import channel_kernel as ck
         fl = (failed_cells() & alive_b).astype(np.uint8)
         k = rho_c_ * cl * c_c
         uu, vv = np.ascontiguousarray(u_new_), np.ascontiguousarray(v_)
-        ck.edge_shear(ops.X, uu, vv, cells_i64, fl, k, f_edge, P_edge, C_edge)
+        if kind == "edge":
+            run = lambda kk: ck.edge_shear(ops.X, uu, vv, cells_i64, fl, kk, f_edge, P_edge, C_edge)  # noqa: E731
+        else:
+            hh = np.ascontiguousarray(el.size(u_new_))
+            run = lambda kk: ck.hourglass_viscosity(ops.X, uu, vv, cells_i64, fl, kk, hh, f_edge, P_edge,  # noqa: E731
+                                                    C_edge)
+        run(k)
         with np.errstate(divide="ignore"):
             ratio = np.where(C_edge > 0, 2.0 * st.cfl * M / (1.1 * dt_ * np.where(C_edge > 0, C_edge, 1.0)), np.inf)
         fcell = np.minimum(np.min(ratio[ops.cells], axis=1), 1.0)
         lim = fcell < 1.0
         if lim.any():
             n_shear_limited[0] += int(lim.sum())
-            ck.edge_shear(ops.X, uu, vv, cells_i64, fl, k * fcell, f_edge, P_edge, C_edge)
+            run(k * fcell)
         de = np.repeat(P_edge * dt_ / (rho0 * V_c), n_pt)
         pend[:] += de
         E_shear += float(P_edge.sum() * dt_)
@@ -1136,7 +1146,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         if len(idx):
             _heat_points(mat, state, idx, pend[idx])
             pend[idx] = 0.0
-        return f_edge
+        return f_edge.copy()
 
     def erode_inverted(u_new, v_, t_):
         """Kinematics of u_new; inverted cells that are crater ejecta (``Crater``) are eroded and the
@@ -1195,7 +1205,9 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             np.savez(os.environ["XCAV_CHANNEL_DUMP"], X=X, u=u, u_new=u_new_dbg[0], v=v, cells=ops.cells,
                      alive=alive_b, rz_log=np.array([r[:5] for r in rz_log], float).reshape(-1, 5),
                      damage=np.asarray(state["damage"]), melted=np.asarray(state["melted"]),
-                     node=(rz.node if rz is not None else np.zeros((0, 0), int)))
+                     node=(rz.node if rz is not None else np.zeros((0, 0), int)),
+                     t_hist=np.asarray(hist["t"]), x_hist=np.asarray(hist["x"]), X_wall=Xw_all[w_order],
+                     r_max=(r_max[w_order] if comm.size == 1 else r_max))
         raise SolverError(next(x for x in comm.allgather(msg) if x))
 
     def apply_fixed(a_):
@@ -1360,10 +1372,16 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             shear_on[0] = False
             if use_shear and rz is not None and t >= rz_start:
                 sig = shear_stress(sig, u_new, v, dt, rho_c, h_c)
-            edge_on = use_edge and rz is not None and t >= rz_start
+            edge_on = (use_edge or use_hg) and rz is not None and t >= rz_start
             if edge_on:
-                fe = edge_force(u_new, v, dt, rho_c)
+                fe = cell_visc_force("edge", u_new, v, dt, rho_c) if use_edge else 0.0
+                if use_hg:
+                    fe = fe + cell_visc_force("hourglass", u_new, v, dt, rho_c)
                 sig = np.asarray(state["sigma"], float)
+                if use_shear:                     # the tensor form's stress on top of the heated σ
+                    sig = sig.copy()
+                    sig[:, 0, 1] += s_q
+                    sig[:, 1, 0] += s_q
         else:
             sig = mat.update(state, Fbar, dt)
         J0_old = J0.copy()

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from numba import njit
 
 from continuum.solid._piston_kernel import piston_pressure, piston_stiffness
@@ -294,3 +296,68 @@ def edge_shear(X, u, v, cells, fluid, k, f, P, C):
             P[c] += kk * dvp * dvp
             C[a] += 2.0 * kk
             C[b] += 2.0 * kk
+
+
+@njit(cache=True)
+def hourglass_viscosity(X, u, v, cells, fluid, k, h, f, P, C):
+    """The viscous hourglass resistance of the fluid cells (``fluid`` (n_c,) uint8) after Flanagan &
+    Belytschko (1981, Int. J. Numer. Meth. Eng. 17, 679): a fluid cell (no shear stiffness, one mean
+    dilatation) has the bilinear hourglass velocity of its nodes as a zero-energy mode. With the
+    hourglass vector Γ = (1, −1, −1, 1) (tensor-product order), its part orthogonal to every linear
+    field γ_a = Γ_a − (Σ_b Γ_b x_b)·∇φ_a (∇φ at the cell centre, current configuration), the
+    hourglass velocity w = ¼ Σ_a γ_a v_a is resisted by f_a = −K γ_a w, K = k_c 2π r_c A_c / h_c
+    (``k`` = ρ c_L c: the bulk q's linear viscosity; A_c the current area, r_c the centre's radius, h_c
+    ``h`` the cell size): on a square cell the mode decays at 4 c_L c / h. Its power P_c = 4 K |w|² ≥ 0
+    (the heat the caller books). A linear velocity field (translation, homogeneous expansion) has
+    w = 0 exactly, and so has a z-invariant radial flow on rectangular cells. ``C`` (n_node,) the
+    Gershgorin bound of the damping matrix (K |γ_a| Σ_b |γ_b| / 4): stable for dt < 2 M/C."""
+    f[:, :] = 0.0
+    C[:] = 0.0
+    dxi = (-0.25, 0.25, -0.25, 0.25)
+    det_ = (-0.25, -0.25, 0.25, 0.25)
+    hv = (1.0, -1.0, -1.0, 1.0)
+    for c in range(cells.shape[0]):
+        P[c] = 0.0
+        if not fluid[c]:
+            continue
+        xr = np.empty(4)
+        xz = np.empty(4)
+        for i in range(4):
+            xr[i] = X[cells[c, i], 0] + u[cells[c, i], 0]
+            xz[i] = X[cells[c, i], 1] + u[cells[c, i], 1]
+        a_r = 0.0
+        a_z = 0.0
+        b_r = 0.0
+        b_z = 0.0
+        hr = 0.0
+        hz = 0.0
+        rc = 0.0
+        for i in range(4):
+            a_r += dxi[i] * xr[i]
+            a_z += dxi[i] * xz[i]
+            b_r += det_[i] * xr[i]
+            b_z += det_[i] * xz[i]
+            hr += hv[i] * xr[i]
+            hz += hv[i] * xz[i]
+            rc += 0.25 * xr[i]
+        det = a_r * b_z - b_r * a_z
+        if det == 0.0:
+            continue
+        g = np.empty(4)
+        wr = 0.0
+        wz = 0.0
+        sg = 0.0
+        for i in range(4):
+            pr = (b_z * dxi[i] - a_z * det_[i]) / det
+            pz = (-b_r * dxi[i] + a_r * det_[i]) / det
+            g[i] = hv[i] - hr * pr - hz * pz
+            wr += 0.25 * g[i] * v[cells[c, i], 0]
+            wz += 0.25 * g[i] * v[cells[c, i], 1]
+            sg += abs(g[i])
+        K = k[c] * 2.0 * math.pi * rc * 4.0 * abs(det) / h[c]
+        for i in range(4):
+            j = cells[c, i]
+            f[j, 0] -= K * g[i] * wr
+            f[j, 1] -= K * g[i] * wz
+            C[j] += 0.25 * K * abs(g[i]) * sg
+        P[c] = 4.0 * K * (wr * wr + wz * wz)

@@ -61,6 +61,8 @@ class ChannelSection(BaseModel):
     n_history: int_between(10, 100000) = 400
     erosion: bool = True
     rezone: bool = True         # the ALE rezone of the wall layer (continuum.solid.channel_rezone)
+    shear_viscosity: Literal["off", "tensor", "edge"] = "off"   # with the rezone: the molten wall's shear viscosity
+    hourglass_viscosity: bool = False                            # with the rezone: its hourglass resistance
     preset: Literal["fast", "standard", "converged"] | None = None
     accuracy_levels: list[float] | None = None     # n_wall of `xcav study accuracy --model channel`
 
@@ -93,6 +95,8 @@ def channel_settings(scene, **over):
     kw = dict(CHANNEL_PRESETS[name])
     kw.update(over)
     kw.setdefault("rezone_wall", bool(scene.channel.rezone))
+    kw.setdefault("shear_viscosity", scene.channel.shear_viscosity)
+    kw.setdefault("hourglass_viscosity", bool(scene.channel.hourglass_viscosity))
     return ChannelSettings(n_history=scene.channel.n_history, **kw)
 
 
