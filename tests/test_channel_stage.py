@@ -181,7 +181,8 @@ def test_scene_channel_xi2_near_surface_profile(tmp_path, monkeypatch):
     crater opens (measured 5.4 µm deep, 172 cells, 2.5e-14 kg of ejecta) but stays near the
     surface; the wall radius decreases from the surface to 21 µm (measured 2.65 µm at 1 µm, 2.07 at
     10 µm, 1.95 at 21 µm). The paper's final 1.4 -> 1.0 µm is NOT reached (the run ends during the
-    expansion; to 30 ns it stops at 4.55 ns below the crater's floor) — the issue's band is not
+    expansion; to 30 ns it stops at 4.55 ns below the crater's floor, at 10.03 ns with the optional
+    shear viscosity) — the issue's band is not
     asserted."""
     from coupling.planner import run_plan
     from coupling.scene import load_scene

@@ -86,6 +86,15 @@ x = X + u(X, t), u = (u_r, u_z); axisymmetric, no swirl):
   restored, the kinetic energy lost is heat and the ``remap`` term of the energy balance
   (piston work = KE + IE + outflow + ejecta; mechanically W_p = KE + W_int + W_out + remap). One rank.
 
+* The molten wall's mesh modes (``ChannelSettings.shear_viscosity``, ``hourglass_viscosity``; off by
+  default, with the rezone only, from D/c_L on): in the failed (molten or cracked) cells, which have
+  no shear stiffness, an artificial viscosity with the bulk q's linear coefficient c_L — the
+  meridian shear σ_rz += 2 ρ c_L c h D_rz at the points ("tensor"), or ρ c_L c Δv_⊥ on every edge's
+  dual face ("edge", after Caramana, Shashkov & Whalen 1998), and/or the viscous hourglass
+  resistance (Flanagan & Belytschko 1981) (``continuum.solid.channel_kernel``); each limited per
+  cell to the explicit step's stable value, its power booked as heat (the EOS energy of the points,
+  ``MaterialModel.set_energy``): piston work = KE + IE + outflow + ejecta still holds.
+
 Not (yet) in this model, stated in every result's ``info["validity"]`` where it applies:
 MPI with erosion or with the rezone, the slow stage.
 

@@ -248,7 +248,8 @@ def run_scene(scene, handoff=None, progress=None, settings_over=None):
 VALIDITY = ["the crater's ejecta leave the mesh as eroded cells (failed, leaving faster than 2 σ_spall/(ρ0 c0), "
             "connected to the vacuum through failed cells, inverting or thinned to a sheet); no rezoning of the wall "
             "cells unless [channel] rezone (the ALE rezone of the wall layer, first-order remap; at ξ2 the run then stops at "
-            "4.55 ns below the crater's floor, during the expansion); no slow stage and no Gaussian deposition (r_final is the radius at t_end, not the "
+            "4.55 ns below the crater's floor, during the expansion; with [channel] shear_viscosity = \"tensor\" at 10.03 ns, "
+            "not robust: docs/CHANNEL.md); no slow stage and no Gaussian deposition (r_final is the radius at t_end, not the "
             "frozen channel's); the gas column does not follow the wall's axial displacement; a roller below the "
             "modelled depth (the depth slice's plane strain)"]
 
@@ -299,6 +300,7 @@ def channel(ctx: StageContext) -> dict:
                "crater_radius_um": float(ero.get("crater_radius_m_reference", 0.0)) * 1e6,
                "h_wall_um": float(res.info["h_wall"]) * 1e6,
                "rezones": int((res.info.get("rezone") or {}).get("n_rezone", 0)),
+               "shear_viscosity_heat_J": float(res.info.get("shear_viscosity_J", 0.0)),
                "remap_energy_J": float(E["remap"][-1]),
                "preset": scene.channel.preset or scene.resolution.preset,
                **profile_numbers(res), "paper_beam": paper, "validity": validity}
