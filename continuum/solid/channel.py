@@ -1077,7 +1077,6 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
     s_q = np.zeros(n_q)
     pw_q = np.zeros(n_q)
     C_sh = np.zeros((n_node, 2))
-    shear_on = [False]
     n_shear_limited = [0]                 # cell·steps where the stability limit reduced the shear viscosity
     heat_tol = 1e-9 * float(mat.c0) ** 2  # J/kg: the pending heat is handed to the EOS above this (exact booking)
     E_shear = 0.0
@@ -1104,7 +1103,6 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             s_q[:] *= fcell[cell_of_q]
             pw_q[:] *= fcell[cell_of_q]
             n_shear_limited[0] += int(lim.sum())
-        shear_on[0] = True
         de = pw_q * dt_ / rho0
         pend[:] += de
         E_shear += float(np.dot(ops.W * rho0, de))
@@ -1378,7 +1376,6 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             if crater is not None and crater.n_eroded:
                 qv_c[~alive_b] = 0.0
             sig = mat.update(state, Fbar, dt, q=qv_c[cell_of_q])
-            shear_on[0] = False
             if use_shear and rz is not None and t >= rz_start:
                 sig = shear_stress(sig, u_new, v, dt, rho_c, h_c)
             edge_on = (use_edge or use_hg) and rz is not None and t >= rz_start
