@@ -219,3 +219,17 @@ def test_hourglass_viscosity_damps_the_checkerboard_and_leaves_linear_fields_alo
         w = 1e9 * xc @ np.asarray(L).T + np.array([30.0, -50.0])
         f, P, C = _hg(ops, u, w, k, hh)
         assert np.max(np.abs(f)) < 1e-9 * float(k[0]) * 2 * math.pi * 501e-6 * h * 1e3, L
+
+
+def test_scene_keys_reach_the_settings():
+    from pathlib import Path
+    import pytest
+    from coupling.scene import load_scene
+    from coupling.stages.channel import channel_settings
+    path = Path(__file__).resolve().parents[1] / "scenes" / "channel.toml"
+    st = channel_settings(load_scene(path))
+    assert st.shear_viscosity == "off" and st.hourglass_viscosity is False
+    st = channel_settings(load_scene(path, ["channel.shear_viscosity=edge", "channel.hourglass_viscosity=true"]))
+    assert st.shear_viscosity == "edge" and st.hourglass_viscosity is True
+    with pytest.raises(Exception, match="shear_viscosity"):
+        load_scene(path, ["channel.shear_viscosity=on"])
