@@ -233,3 +233,26 @@ def test_scene_keys_reach_the_settings():
     assert st.shear_viscosity == "edge" and st.hourglass_viscosity is True
     with pytest.raises(Exception, match="shear_viscosity"):
         load_scene(path, ["channel.shear_viscosity=on"])
+
+
+def test_miniature_channel_books_the_viscous_heat_in_its_balance(tmp_path):
+    """The 3 µm miniature ξ2 channel (erosion, rezone) to 0.7 ns with the edge shear viscosity and
+    the hourglass resistance on (from D/c_L ≈ 0.44 ns): their work is heat inside the balance —
+    piston work = KE + IE + outflow + ejecta and the mechanical form close to 1 % (measured 0.6 % /
+    0.2 % with each alone), the booked heat a small positive part of the piston work (measured
+    0.66 % edge, 0.21 % hourglass)."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_channel_stage import _mini
+    from continuum.materials import load_material
+    from continuum.solid.channel import run_channel
+    from coupling.stages.channel import _beam, channel_problem, channel_settings
+    from coupling.stages.slice import _piston
+    sc = _mini(tmp_path, t_end="0.7 ns", field_times=[])
+    mat = load_material("LiF")
+    res = run_channel(channel_problem(sc, _beam(sc, mat), mat, _piston(sc, mat, None)),
+                      channel_settings(sc, shear_viscosity="edge", hourglass_viscosity=True))
+    E = res.energy
+    assert E["balance_error"] < 0.01 and E["mechanical_error"] < 0.01
+    assert 1e-4 * E["piston_work"][-1] < res.info["shear_viscosity_J"] < 0.05 * E["piston_work"][-1]
