@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from numba import njit
 
 from continuum.solid._piston_kernel import piston_pressure, piston_stiffness
@@ -194,3 +196,168 @@ def visc_length(X, u, v, cells, h):
         w = abs(ar * pr + az * pz) + abs(br * pr + bz * pz)
         h[c] = A / w if w > 0.0 else math.sqrt(A)
     return h
+
+
+@njit(cache=True)
+def shear_viscosity(n_pt, ip, ix, dR, dZ, W, vr, vz, Frr, Frz, Fzr, Fzz, J0, mu, fluid, s, power, C):
+    """The meridian shear part of the artificial viscosity at the points of the fluid cells
+    (``fluid`` (n_q,) uint8: no shear stiffness — molten or cracked): the rate D_rz = ½ (L_rz + L_zr)
+    of L = (∂v/∂X) F^{-1} (v the step's velocity, F the points' unbarred 2×2 block), the viscous
+    shear stress s = 2 μ_c D_rz (added to σ_rz = σ_zr for the forces) and its power per reference
+    volume J0_c · 2 s D_rz = 4 J0_c μ_c D_rz² ≥ 0 (the heat the caller books). Elsewhere s = power = 0.
+    ``C`` (n_node, 2): the Gershgorin bound of the viscous damping matrix per nodal dof,
+    Σ_q W J0 μ |g_a| Σ_b |g_b| (g = ∇_x φ of the rz shear: the z gradient for v_r, the r gradient
+    for v_z); the explicit (lagged-velocity) step is stable for dt < 2 M_a / C_a."""
+    C[:, :] = 0.0
+    for q in range(Frr.shape[0]):
+        if not fluid[q]:
+            s[q] = 0.0
+            power[q] = 0.0
+            continue
+        w = W[q]
+        d2 = Frr[q] * Fzz[q] - Frz[q] * Fzr[q]
+        i_rr = Fzz[q] / d2
+        i_rz = -Frz[q] / d2
+        i_zr = -Fzr[q] / d2
+        i_zz = Frr[q] / d2
+        D2 = 0.0                     # 2 D_rz = Σ_a v_r,a g_z,a + v_z,a g_r,a
+        sr = 0.0
+        sz = 0.0
+        for k in range(ip[q], ip[q + 1]):
+            j = ix[k]
+            gr = (dR[k] * i_rr + dZ[k] * i_zr) / w
+            gz = (dR[k] * i_rz + dZ[k] * i_zz) / w
+            D2 += vr[j] * gz + vz[j] * gr
+            sr += abs(gz)
+            sz += abs(gr)
+        cc = q // n_pt
+        D = 0.5 * D2
+        s[q] = 2.0 * mu[cc] * D
+        power[q] = J0[cc] * 2.0 * s[q] * D
+        wm = w * J0[cc] * mu[cc]
+        tot = sr + sz
+        for k in range(ip[q], ip[q + 1]):
+            j = ix[k]
+            gr = (dR[k] * i_rr + dZ[k] * i_zr) / w
+            gz = (dR[k] * i_rz + dZ[k] * i_zz) / w
+            C[j, 0] += wm * abs(gz) * tot
+            C[j, 1] += wm * abs(gr) * tot
+
+
+@njit(cache=True)
+def edge_shear(X, u, v, cells, fluid, k, f, P, C):
+    """The edge shear viscosity of the fluid cells (``fluid`` (n_c,) uint8), after the edge viscosity
+    of Caramana, Shashkov & Whalen (1998, J. Comput. Phys. 144, 70) applied to the edges' rotation
+    instead of their compression: on every edge (a, b) of a fluid cell, with t the current unit edge
+    vector and n ⊥ t, the part of the velocity difference across it Δv_⊥ = (v_b − v_a)·n is resisted
+    by the force k_c L_d 2π r_m Δv_⊥ n on a (and its opposite on b): a viscous shear stress
+    ρ c_L c Δv_⊥ (the linear viscosity ρ c_L c ℓ on the velocity gradient Δv_⊥/ℓ along the edge, ℓ its
+    length: the length along the wave) on the edge's dual face (from the cell centre to the edge's
+    midpoint, length L_d, at radius r_m). ``k`` (n_c,) = ρ c_L c. Its power P_c = Σ k L_d 2π r_m Δv_⊥²
+    ≥ 0 per cell (the heat the caller books). A uniform translation, a homogeneous expansion and a
+    z-invariant radial flow have Δv_⊥ = 0 on every edge of a structured (r, z) mesh. ``C`` (n_node,)
+    the Gershgorin bound of the damping matrix per node (2 Σ k L_d 2π r_m): stable for dt < 2 M/C."""
+    f[:, :] = 0.0
+    C[:] = 0.0
+    for c in range(cells.shape[0]):
+        P[c] = 0.0
+        if not fluid[c]:
+            continue
+        xcr = 0.0
+        xcz = 0.0
+        for i in range(4):
+            xcr += 0.25 * (X[cells[c, i], 0] + u[cells[c, i], 0])
+            xcz += 0.25 * (X[cells[c, i], 1] + u[cells[c, i], 1])
+        for e in range(4):
+            if e == 0:
+                a, b = cells[c, 0], cells[c, 1]
+            elif e == 1:
+                a, b = cells[c, 2], cells[c, 3]
+            elif e == 2:
+                a, b = cells[c, 0], cells[c, 2]
+            else:
+                a, b = cells[c, 1], cells[c, 3]
+            ar, az = X[a, 0] + u[a, 0], X[a, 1] + u[a, 1]
+            br, bz = X[b, 0] + u[b, 0], X[b, 1] + u[b, 1]
+            er, ez = br - ar, bz - az
+            ell = math.hypot(er, ez)
+            if ell <= 0.0:
+                continue
+            nr, nz = -ez / ell, er / ell
+            mr, mz = 0.5 * (ar + br), 0.5 * (az + bz)
+            Ld = math.hypot(xcr - mr, xcz - mz)
+            kk = k[c] * Ld * 2.0 * math.pi * mr
+            dvp = (v[b, 0] - v[a, 0]) * nr + (v[b, 1] - v[a, 1]) * nz
+            fr, fz = kk * dvp * nr, kk * dvp * nz
+            f[a, 0] += fr
+            f[a, 1] += fz
+            f[b, 0] -= fr
+            f[b, 1] -= fz
+            P[c] += kk * dvp * dvp
+            C[a] += 2.0 * kk
+            C[b] += 2.0 * kk
+
+
+@njit(cache=True)
+def hourglass_viscosity(X, u, v, cells, fluid, k, h, f, P, C):
+    """The viscous hourglass resistance of the fluid cells (``fluid`` (n_c,) uint8) after Flanagan &
+    Belytschko (1981, Int. J. Numer. Meth. Eng. 17, 679): a fluid cell (no shear stiffness, one mean
+    dilatation) has the bilinear hourglass velocity of its nodes as a zero-energy mode. With the
+    hourglass vector Γ = (1, −1, −1, 1) (tensor-product order), its part orthogonal to every linear
+    field γ_a = Γ_a − (Σ_b Γ_b x_b)·∇φ_a (∇φ at the cell centre, current configuration), the
+    hourglass velocity w = ¼ Σ_a γ_a v_a is resisted by f_a = −K γ_a w, K = k_c 2π r_c A_c / h_c
+    (``k`` = ρ c_L c: the bulk q's linear viscosity; A_c the current area, r_c the centre's radius, h_c
+    ``h`` the cell size): on a square cell the mode decays at 4 c_L c / h. Its power P_c = 4 K |w|² ≥ 0
+    (the heat the caller books). A linear velocity field (translation, homogeneous expansion) has
+    w = 0 exactly, and so has a z-invariant radial flow on rectangular cells. ``C`` (n_node,) the
+    Gershgorin bound of the damping matrix (K |γ_a| Σ_b |γ_b| / 4): stable for dt < 2 M/C."""
+    f[:, :] = 0.0
+    C[:] = 0.0
+    dxi = (-0.25, 0.25, -0.25, 0.25)
+    det_ = (-0.25, -0.25, 0.25, 0.25)
+    hv = (1.0, -1.0, -1.0, 1.0)
+    for c in range(cells.shape[0]):
+        P[c] = 0.0
+        if not fluid[c]:
+            continue
+        xr = np.empty(4)
+        xz = np.empty(4)
+        for i in range(4):
+            xr[i] = X[cells[c, i], 0] + u[cells[c, i], 0]
+            xz[i] = X[cells[c, i], 1] + u[cells[c, i], 1]
+        a_r = 0.0
+        a_z = 0.0
+        b_r = 0.0
+        b_z = 0.0
+        hr = 0.0
+        hz = 0.0
+        rc = 0.0
+        for i in range(4):
+            a_r += dxi[i] * xr[i]
+            a_z += dxi[i] * xz[i]
+            b_r += det_[i] * xr[i]
+            b_z += det_[i] * xz[i]
+            hr += hv[i] * xr[i]
+            hz += hv[i] * xz[i]
+            rc += 0.25 * xr[i]
+        det = a_r * b_z - b_r * a_z
+        if det == 0.0:
+            continue
+        g = np.empty(4)
+        wr = 0.0
+        wz = 0.0
+        sg = 0.0
+        for i in range(4):
+            pr = (b_z * dxi[i] - a_z * det_[i]) / det
+            pz = (-b_r * dxi[i] + a_r * det_[i]) / det
+            g[i] = hv[i] - hr * pr - hz * pz
+            wr += 0.25 * g[i] * v[cells[c, i], 0]
+            wz += 0.25 * g[i] * v[cells[c, i], 1]
+            sg += abs(g[i])
+        K = k[c] * 2.0 * math.pi * rc * 4.0 * abs(det) / h[c]
+        for i in range(4):
+            j = cells[c, i]
+            f[j, 0] -= K * g[i] * wr
+            f[j, 1] -= K * g[i] * wz
+            C[j] += 0.25 * K * abs(g[i]) * sg
+        P[c] = 4.0 * K * (wr * wr + wz * wz)
