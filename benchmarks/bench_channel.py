@@ -70,8 +70,10 @@ def main():
         wc = time.perf_counter() - t0
         if comm.rank == 0:
             nc, cc = c.info["n_steps"], c.info["n_cells"]
-            print(f"channel on {comm.size} rank(s): {nc} steps x {cc} cells, {wc:.2f} s, "
-                  f"{1e6 * wc / (nc * cc):.3f} us per cell-step; r_max {c.r_max[0] * 1e6:.4f} um")
+            setup = c.info["timers_s"]["setup"]          # mesh, distribution, forms: before the time loop
+            print(f"channel on {comm.size} rank(s): {nc} steps x {cc} cells, {wc:.2f} s "
+                  f"(set-up {setup:.2f} s, time loop {wc - setup:.2f} s), {1e6 * wc / (nc * cc):.3f} us per cell-step "
+                  f"({1e6 * (wc - setup) / (nc * cc):.3f} in the loop); r_max {c.r_max[0] * 1e6:.4f} um")
         return
 
     slice_run(2e-11)
