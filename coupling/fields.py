@@ -48,11 +48,13 @@ def _item(parent, h5name: str, path: str, arr: np.ndarray):
 
 def write_xdmf_series(path, points, cells, cell_kind: str, steps, units: dict[str, str],
                       time_unit: str = "s", geometry_unit: str = "m", note: str = "") -> Path:
-    """Write a time series on one fixed mesh.
+    """Write a time series on one mesh topology.
 
     ``points`` (n, 1..3) coordinates in ``geometry_unit``; ``cells`` (m, k) node indices of kind
     ``cell_kind`` ("line", "quad"); ``steps`` a list of ``(time, point_data, cell_data)`` with dicts
-    name -> 1-D array (one value per node / cell); ``units`` name -> unit string ("1" for a pure
+    name -> 1-D array (one value per node / cell), or ``(time, point_data, cell_data, step_points)``
+    where the nodes of that step are elsewhere (an ALE rezone moves the reference mesh: the step's
+    own (n, 1..3) geometry is written for it); ``units`` name -> unit string ("1" for a pure
     number) for every array name; ``note`` one line stored in the file (what the fields are)."""
     import h5py
     path = Path(path)
@@ -83,14 +85,21 @@ def write_xdmf_series(path, points, cells, cell_kind: str, steps, units: dict[st
             h5.attrs["time_unit"] = time_unit
             _dataset(h5, "/mesh/geometry", pts)
             _dataset(h5, "/mesh/topology", cells)
-            for i, (t, pdata, cdata) in enumerate(steps):
+            for i, (t, pdata, cdata, *own) in enumerate(steps):
+                geo_ds, geo_pts = "/mesh/geometry", pts
+                if own and own[0] is not None:
+                    q = np.asarray(own[0], dtype=float).reshape(len(points), -1)
+                    geo_pts = np.zeros((len(points), 3))
+                    geo_pts[:, : q.shape[1]] = q
+                    geo_ds = f"/step_{i}/geometry"
+                    _dataset(h5, geo_ds, geo_pts)
                 grid = ET.SubElement(series, "Grid", Name=f"step_{i}", GridType="Uniform")
                 ET.SubElement(grid, "Time", Value=repr(float(t)))
                 topo = ET.SubElement(grid, "Topology", TopologyType=topo_type, NumberOfElements=str(len(cells)),
                                      NodesPerElement=str(per_cell))
                 _item(topo, h5name, "/mesh/topology", cells)
                 geo = ET.SubElement(grid, "Geometry", GeometryType="XYZ")
-                _item(geo, h5name, "/mesh/geometry", pts)
+                _item(geo, h5name, geo_ds, geo_pts)
                 for center, data, count in (("Node", pdata or {}, len(pts)), ("Cell", cdata or {}, len(cells))):
                     for name, arr in data.items():
                         if name not in units:
@@ -141,6 +150,8 @@ def read_xdmf_series(path) -> dict:
             if "points" not in out:
                 out["points"] = load(grid.find("Geometry/DataItem"))
                 out["cells"] = load(grid.find("Topology/DataItem"))
+            step["points"] = load(grid.find("Geometry/DataItem"))     # the step's own nodes (same as
+            #                                                         out["points"] on a fixed mesh)
             for att in grid.findall("Attribute"):
                 center = "point" if att.get("Center") == "Node" else "cell"
                 ds = dataset(att.find("DataItem"))

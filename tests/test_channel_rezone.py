@@ -155,8 +155,11 @@ def test_rezoned_channel_run_keeps_its_energy_balance(tmp_path):
     (piston work = KE + IE + outflow + ejecta, the remap's kinetic loss inside IE as heat) closes to
     1 %, the mechanical one (W_p = KE + W_int + W_out + ejecta KE + remap) too, and the remap
     term is a small positive part of the piston work; the wall nodes slid along the wall stay on
-    the reference wall. (A sliding target located by search was once captured by a folded
-    neighbour cell and left the wall by 60 nm: this run then stopped at 0.48 ns.)"""
+    the reference wall — every one of them (a sliding target located by search was once captured by
+    a folded neighbour cell and left the wall by 60 nm: this run then stopped at 0.48 ns). The
+    field frames carry their own reference nodes: the frame at 0.3 ns (before the first rezone) is
+    on the initial mesh, the last on the rezoned one, and the ParaView series writes each on its
+    own (it once wrote every frame on the final mesh)."""
     import sys
     from pathlib import Path
     sys.path.insert(0, str(Path(__file__).parent))
@@ -165,15 +168,24 @@ def test_rezoned_channel_run_keeps_its_energy_balance(tmp_path):
     from continuum.solid.channel import run_channel
     from coupling.stages.channel import _beam, channel_problem, channel_settings
     from coupling.stages.slice import _piston
-    sc = _mini(tmp_path, t_end="0.7 ns", field_times=[])
+    from coupling.fields import read_xdmf_series
+    from coupling.stages.channel import _write_fields
+    sc = _mini(tmp_path, t_end="0.7 ns", field_times=["0.3 ns", "0.7 ns"])
     mat = load_material("LiF")
-    res = run_channel(channel_problem(sc, _beam(sc, mat), mat, _piston(sc, mat, None)),
-                      channel_settings(sc))
+    res = run_channel(channel_problem(sc, _beam(sc, mat), mat, _piston(sc, mat, None),
+                                      output_times=tuple(sc.channel.field_times)), channel_settings(sc))
     rz = res.info["rezone"]
     E = res.energy
     assert rz["n_rezone"] >= 3
     assert E["balance_error"] < 0.01 and E["mechanical_error"] < 0.01
     assert 0 < E["remap"][-1] < 0.02 * E["piston_work"][-1]
     X0 = res.X_nodes
+    first, last = res.fields[0], res.fields[-1]
+    assert first["t"] < rz["events"][0][0] and np.max(np.abs(first["X"] - X0)) > 1e-9   # rezoned since
+    np.testing.assert_array_equal(last["X"], X0)
+    wall0 = np.isclose(first["X"][:, 0], 0.205e-6, rtol=0, atol=1e-12)                  # the initial wall
     wall = np.isclose(X0[:, 0], 0.205e-6, rtol=0, atol=1e-12)
-    assert wall.sum() > 10                               # the wall nodes are still on the (beam-radius) wall
+    assert wall0.sum() > 10 and np.array_equal(wall, wall0)  # every wall node is still on the wall
+    back = read_xdmf_series(_write_fields(tmp_path / "f.xdmf", res))
+    np.testing.assert_allclose(back["steps"][0]["points"][:, :2], first["X"], rtol=0, atol=0)
+    np.testing.assert_allclose(back["steps"][-1]["points"][:, :2], X0, rtol=0, atol=0)

@@ -71,6 +71,16 @@ def test_xdmf_hdf5_series_round_trip_with_units(tmp_path):
         rd.read_points_cells()
         _t, pd, cd = rd.read_data(1)
         assert "v_m_s" in pd and "pressure_Pa" in cd
+    # a step whose nodes moved (an ALE rezone) carries its own geometry; the others keep the mesh's
+    moved = pts * 1.5
+    path2 = write_xdmf_series(tmp_path / "m.xdmf", pts, cells, "line", [steps[0], steps[1] + (moved,)],
+                              {"v_m_s": "m/s", "pressure_Pa": "Pa"})
+    back2 = read_xdmf_series(path2)
+    np.testing.assert_array_equal(back2["steps"][0]["points"][:, 0], pts[:, 0])
+    np.testing.assert_array_equal(back2["steps"][1]["points"][:, 0], moved[:, 0])
+    with meshio.xdmf.TimeSeriesReader(str(path2)) as rd:
+        rd.read_points_cells()
+        assert rd.read_data(1)[1]["v_m_s"].shape == (5,)
     with pytest.raises(ValueError, match="has no unit"):
         write_xdmf_series(tmp_path / "g.xdmf", pts, cells, "line", steps, {"v_m_s": "m/s"})
     assert not (tmp_path / "g.xdmf").exists() and not (tmp_path / "g.h5").exists()

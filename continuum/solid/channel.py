@@ -261,7 +261,8 @@ class ChannelResult:
     r_max: np.ndarray                    # (n_wall,) largest wall radius reached per wall node
     info: dict = field(default_factory=dict)
     fields: list = field(default_factory=list)
-    # fields at the problem's output_times (``fields``: dicts t, u, v (nodal, this rank's dofs), pressure,
+    # fields at the problem's output_times (``fields``: dicts t, X (the reference nodes then: the rezone
+    # moves them), u, v (nodal, this rank's dofs), pressure,
     # von_mises, damage, melt (per cell, this rank's cells)); quads_ccw() gives the cells in the
     # counter-clockwise vertex order of XDMF/VTK (for coupling.fields.write_xdmf_series)
     X_nodes: np.ndarray | None = None    # (n_node, 2) reference positions of all nodes
@@ -1250,7 +1251,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         pr = -np.trace(sg, axis1=2, axis2=3) / 3.0
         dev = sg + pr[..., None, None] * np.eye(3)
         vm = np.sqrt(1.5 * np.sum(dev * dev, axis=(2, 3)))
-        fields.append({"t": float(t_), "u": u_.copy(), "v": v_.copy(), "pressure": pr.mean(axis=1),
+        fields.append({"t": float(t_), "X": X.copy(), "u": u_.copy(), "v": v_.copy(), "pressure": pr.mean(axis=1),
                        "von_mises": vm.mean(axis=1),
                        "damage": np.asarray(state["damage"], float).reshape(n_c, n_pt).mean(axis=1),
                        "melt": np.asarray(state["melted"], float).reshape(n_c, n_pt).mean(axis=1),

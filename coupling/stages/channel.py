@@ -224,11 +224,12 @@ def _write_fields(path, res):
     steps = [(f["t"], {"displacement_r_m": f["u"][:, 0], "displacement_z_m": f["u"][:, 1],
                        "velocity_r_m_s": f["v"][:, 0], "velocity_z_m_s": f["v"][:, 1]},
               {"pressure_Pa": f["pressure"], "von_mises_Pa": f["von_mises"], "damage": f["damage"],
-               "melt": f["melt"], "eroded": f["eroded"]}) for f in res.fields]
+               "melt": f["melt"], "eroded": f["eroded"]}, f["X"]) for f in res.fields]
     units = {"displacement_r_m": "m", "displacement_z_m": "m", "velocity_r_m_s": "m/s", "velocity_z_m_s": "m/s",
              "pressure_Pa": "Pa", "von_mises_Pa": "Pa", "damage": "1", "melt": "1", "eroded": "1"}
     return write_xdmf_series(path, res.X_nodes, res.quads_ccw(), "quad", steps, units,
-                             note="axisymmetric channel, reference (r, z) mesh; displacement gives the current shape")
+                             note="axisymmetric channel, each frame on its reference (r, z) nodes (the wall-layer "
+                                  "rezone moves them); displacement gives the current shape")
 
 
 def run_scene(scene, handoff=None, progress=None, settings_over=None):
