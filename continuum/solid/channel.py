@@ -1501,7 +1501,9 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             "rezone": ({"n_rezone": sum(1 for r in rz_log if r[1] > 0), "layer_m": rz.D,
                         "events": rz_log[-200:], "remap_J": E_remap} if rz is not None else None),
             "validity": [("the wall layer is rezoned (ALE, first-order conservative remap of the cell fields: "
-                          "continuum.solid.channel_rezone); the wall nodes stay Lagrangian") if rz is not None else
+                          "continuum.solid.channel_rezone); the wall nodes below the crater slide along the wall"
+                          + ("" if st.rezone_slide_wall else " (off: they stay Lagrangian)")
+                          + ", the crater's boundary nodes stay Lagrangian") if rz is not None else
                          "no rezoning: the step shrinks with the wall cells' hoop stretch",
                          *(["the crater's ejecta leave as eroded cells (Crater); the gas column loads the faces "
                             "they expose"] if crater is not None else []),
