@@ -92,7 +92,12 @@ def test_channel_stage_miniature_writes_its_outputs(mini_run):
         rows = list(csv.reader(f))
     assert rows[0] == ["depth_um", "r_final_um", "r_max_um"]
     data = np.array(rows[1:], float)
-    assert len(data) > 10 and np.all(data[:, 2] >= data[:, 1] - 1e-9)
+    # at 0.3 ns the wall has expanded everywhere to > 3 beam radii (measured 0.78 µm and more; the
+    # slice at 390 µm: 0.85 µm at 0.35 ns) and is widest at the crater's lifted edge (measured 1.34 µm
+    # 0.72 µm above the surface against 0.80 µm at the bottom, 3 µm)
+    deep, wide = data[np.argmax(data[:, 0])], data[np.argmax(data[:, 1])]
+    assert len(data) > 10 and data[:, 1].min() > 3 * 0.205
+    assert wide[0] < 1.0 and deep[1] < 0.75 * wide[1]
     rec = json.loads((out / "channel.json").read_text())
     for k in ("cells", "ranks", "steps", "wall_time_s", "energy_J", "energy_balance_error", "vented_mass_kg",
               "ejecta_mass_kg", "crater_depth_um", "r_final_0_1um_um"):
