@@ -189,3 +189,81 @@ def test_rezoned_channel_run_keeps_its_energy_balance(tmp_path):
     back = read_xdmf_series(_write_fields(tmp_path / "f.xdmf", res))
     np.testing.assert_allclose(back["steps"][0]["points"][:, :2], first["X"], rtol=0, atol=0)
     np.testing.assert_allclose(back["steps"][-1]["points"][:, :2], X0, rtol=0, atol=0)
+
+
+def test_crater_boundary_runs_slide_on_their_polyline_and_conserve():
+    """The crater's boundary (faces between live and eroded cells, a staircase) with
+    ``slide_crater``: the nodes inside its straight runs are regraded along the run — every one stays
+    on the old current boundary polyline and on its straight reference edge to round-off, the corners
+    stay — and the remap conserves the live mass (the dynamics' masses are the live cells' lumped
+    shares again after it, the eroded cells' shares kept out), the axial momentum and IE + KE."""
+    from continuum.solid.channel_rezone import WallRezone, _cell_shares
+    mat, ops, el, _, X, fix_z = _setup(1e-6, 8e-6, 4e-6, 0.33e-6)
+    rho0 = mat.rho0
+    rz = WallRezone(X, ops.cells, 3.0 * 1e-6, np.zeros(len(X), bool), fix_z, slide_crater=True)
+    nr, nc = rz.cell.shape
+    Ag = np.ones((nr, nc), bool)
+    Ag[:7, 0] = False                                          # the crater: column 0 eroded to row 6,
+    Ag[:3, 1:4] = False                                        # columns 1-3 to row 2
+    alive = np.ones(ops.n_cells, bool)
+    alive[rz.cell[~Ag]] = False
+    r = np.sqrt(X[:, 0] ** 2 + 3e-12)
+    z = X[:, 1] - 0.4e-6 * np.exp(-(X[:, 0] - 1e-6) / 0.5e-6) * np.sin(np.pi * X[:, 1] / 4e-6) ** 2
+    u = np.stack([r - X[:, 0], z - X[:, 1]], axis=1)
+    v = 100.0 * np.stack([np.sin(X[:, 0] * 1e6), np.cos(X[:, 1] * 1e6) + 0.3], axis=1)
+    v[fix_z, 1] = 0.0
+    live_cells = np.flatnonzero(alive)
+
+    def live_mass():
+        return np.bincount(ops.cells[live_cells].ravel(), _cell_shares(ops, rho0, live_cells).ravel(),
+                           minlength=len(X))
+    M = live_mass()
+    np.testing.assert_allclose(M.sum(), rho0 * ops.W.reshape(ops.n_cells, -1)[alive].sum(), rtol=1e-12)
+    n_q = len(ops.W)
+    rng = np.random.default_rng(7)
+    state = mat.init_state(n_q)
+    state["e"] = 1e6 * rng.random(n_q)
+    state["F"] = el.F.copy()
+    lp = (live_cells[:, None] * ops.n_pt + np.arange(ops.n_pt)).ravel()
+
+    def totals(M, v):
+        return (float(M.sum()), float(np.sum(M * v[:, 1])), 0.5 * float(np.sum(M[:, None] * v * v))
+                + rho0 * float(np.dot(ops.W[lp], np.asarray(state["e"])[lp])))
+    before = totals(M, v)
+    x_old = X + u
+    X_old = X.copy()
+    interior, slide, _, _ = rz.movable(Ag)
+    runs = rz.crater_dir.copy()
+    # vertical runs (4..6, 1) and (1..2, 4), the floor (3, 2..3)
+    assert (runs == 1).sum() == 5 and (runs == 2).sum() == 2 and runs[3, 1] == runs[3, 4] == 0
+    res = rz.apply(ops, u, v, M, state, mat, alive, fix_z=fix_z)
+    assert res is not None
+    gi, gj = np.nonzero(runs > 0)
+    nid = rz.node[gi, gj]
+    assert np.isin(nid, res["moved"]).sum() >= 3                # the runs were regraded
+    x_new = ops.X + res["u"]
+    moved_far = 0
+    for i, j, n, d in zip(gi, gj, nid, runs[gi, gj]):
+        a, b = (rz.node[i - 1, j], rz.node[i + 1, j]) if d == 1 else (rz.node[i, j - 1], rz.node[i, j + 1])
+        # on the old current polyline: the segment (a, n) or (n, b)
+        dist = min(_seg_dist(x_new[n], x_old[a], x_old[n]), _seg_dist(x_new[n], x_old[n], x_old[b]))
+        assert dist < 1e-15, (i, j, dist)
+        k = 0 if d == 1 else 1                                  # on its straight reference edge
+        assert abs(ops.X[n, k] - X_old[n, k]) < 1e-15
+        moved_far += np.linalg.norm(x_new[n] - x_old[n]) > 1e-9
+    assert moved_far >= 3
+    corners = rz.node[[3, 7, 3, 3], [1, 1, 4, 0]]
+    np.testing.assert_array_equal(ops.X[corners], X_old[corners])
+    after = totals(res["M"], res["v"])
+    M_ref = live_mass()
+    touched = M_ref > 0
+    np.testing.assert_allclose(res["M"][touched], M_ref[touched], rtol=1e-12)
+    assert abs(after[0] - before[0]) < 1e-13 * before[0]
+    assert abs(after[1] - before[1]) < 1e-13 * before[0] * 100.0
+    assert abs(after[2] - before[2]) < 1e-12 * before[2]
+    assert res["dKE"] >= 0
+
+
+def _seg_dist(p, a, b):
+    t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+    return float(np.linalg.norm(p - (a + t * (b - a))))

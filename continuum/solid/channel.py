@@ -219,6 +219,7 @@ class ChannelSettings(SolverSettings):
     rezone_layer: float = 15.0           # its width from the wall / crater edge, in initial wall radii (at the surface)
     rezone_quality: float = 0.5          # rezone when a layer cell's smallest corner sine falls below this ...
     rezone_slide_wall: bool = True       # the wall nodes below the crater slide along the wall in a rezone
+    rezone_slide_crater: bool = False    # the crater boundary's nodes inside its straight runs slide along them
     rezone_every: int = 10               # ... or its thinnest cell below rezone_ratio of its size after the last
                                          # rezone; checked every this many steps
     shear_viscosity: str = "off"         # the shear part of the artificial viscosity in fluid (molten or cracked)
@@ -1280,7 +1281,8 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         if comm.size > 1:
             raise InputError("ChannelSettings.rezone_wall", True, "the wall-layer rezone on one MPI rank")
         rw0 = float(pb.r_wall(0.0)) if callable(pb.r_wall) else float(pb.r_wall)
-        rz = crz.WallRezone(X, ops.cells, st.rezone_layer * rw0, fix_r, fix_z, slide_wall=st.rezone_slide_wall)
+        rz = crz.WallRezone(X, ops.cells, st.rezone_layer * rw0, fix_r, fix_z, slide_wall=st.rezone_slide_wall,
+                             slide_crater=st.rezone_slide_crater)
         # not before the first wave has crossed the layer (its distortion is the shock's compression,
         # which a rezone would only smear: measured, a rezone at 0.01 ns turned 13 % of KE into heat)
         rz_start = rz.D / c_L
@@ -1290,7 +1292,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         """Per grid cell: the corner sine and the size / initial size of the live layer cells with a
         movable node (others: 1)."""
         A = alive_b[rz.cell]
-        interior, slide, _, _ = rz.movable(A)
+        interior, slide, _, _ = rz.movable(A, X)
         mv = interior | slide
         has = (mv[:-1, :-1] | mv[:-1, 1:] | mv[1:, :-1] | mv[1:, 1:]) & A
         q = np.empty(A.shape)

@@ -355,7 +355,8 @@ def structured_grid(X, cells, tol=1e-12):
 class WallRezone:
     """The rezone of the channel's wall layer (module docstring) on the structured mesh."""
 
-    def __init__(self, X_init, cells, layer_width: float, fix_r, fix_z, slide_wall: bool = True):
+    def __init__(self, X_init, cells, layer_width: float, fix_r, fix_z, slide_wall: bool = True,
+                 slide_crater: bool = False):
         self.X_init = np.array(X_init, float)
         self.node, self.cell, self.row, self.col, self.levels = structured_grid(self.X_init, cells)
         self.n_rows, self.n_cols = self.cell.shape
@@ -366,11 +367,13 @@ class WallRezone:
         self.Zg = Xg[:, :, 1]
         self.n_rezone = 0
         self.slide_wall = bool(slide_wall)
+        self.slide_crater = bool(slide_crater)
+        self.crater_dir = np.zeros((self.n_rows + 1, self.n_cols + 1), np.int8)   # 1 vertical, 2 horizontal run
         self.q_last_c = None             # per grid cell, after the last rezone (the trigger's reference)
         self.thin_last_c = None
 
     # ---- which nodes move
-    def movable(self, cell_alive):
+    def movable(self, cell_alive, X=None):
         """(interior, slide) boolean grids of the nodes that move: interior layer nodes, and free
         surface / bottom / wall nodes that slide along their boundary; and (j0, jL) per node row."""
         nr, nc = self.n_rows, self.n_cols
@@ -404,6 +407,41 @@ class WallRezone:
             w = np.zeros(nr + 1, bool)
             w[1:nr] = A[:-1, 0] & A[1:, 0] & ~g_fix_r[1:nr, 0] & ~g_fix_z[1:nr, 0]
             slide[:, 0] |= w
+        # the crater's boundary (faces between a live and an eroded cell): its nodes inside a straight
+        # run of faces (two collinear boundary faces at the node, no other) slide along the run; the
+        # staircase's corners and the run's ends stay (so the boundary, and the live reference domain,
+        # is unchanged: the node moves along a straight reference edge)
+        self.crater_dir[:] = 0
+        if self.slide_crater and not A.all():
+            Vb = np.zeros((nr, nc + 1), bool)                  # edge (k, j)-(k+1, j) between cells (k, j-1), (k, j)
+            Vb[:, 1:nc] = A[:, :-1] != A[:, 1:]
+            Hb = np.zeros((nr + 1, nc), bool)                  # edge (i, j)-(i, j+1) between cells (i-1, j), (i, j)
+            Hb[1:nr] = A[:-1] != A[1:]
+            up, dn = np.zeros((nr + 1, nc + 1), bool), np.zeros((nr + 1, nc + 1), bool)
+            up[1:] = Vb
+            dn[:-1] = Vb
+            lf, rt = np.zeros((nr + 1, nc + 1), bool), np.zeros((nr + 1, nc + 1), bool)
+            lf[:, 1:] = Hb
+            rt[:, :-1] = Hb
+            inner = np.zeros((nr + 1, nc + 1), bool)
+            inner[1:nr, 1:nc] = True
+            free = inner & anyc & ~(g_fix_r | g_fix_z) & (dist < self.D)
+            vert = free & up & dn & ~lf & ~rt
+            hor = free & lf & rt & ~up & ~dn
+            # ... and straight in the current reference X (an earlier rezone may have moved a node that
+            # was interior then): the node on the reference chord of its two neighbours along the run
+            Xg = (self.X_init if X is None else np.asarray(X))[self.node]
+            for m, (di, dj) in ((vert, (1, 0)), (hor, (0, 1))):
+                i, j = np.nonzero(m)
+                if len(i):
+                    e1 = Xg[i, j] - Xg[i - di, j - dj]
+                    e2 = Xg[i + di, j + dj] - Xg[i, j]
+                    cr = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+                    m[i, j] = (cr <= 1e-12 * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)) \
+                        & (np.einsum("ij,ij->i", e1, e2) > 0)
+            self.crater_dir[vert] = 1
+            self.crater_dir[hor] = 2
+            slide |= vert | hor
         return interior, slide, j0, jL
 
     # ---- target positions
@@ -477,6 +515,37 @@ class WallRezone:
             xlim[(i, "wall")] = (ends[1:-1], np.zeros(len(sn), np.int64),
                                  np.column_stack([np.interp(sn, sl, p[:, 0]), np.interp(sn, sl, p[:, 1])]))
             i = ib + 1
+        # the crater's boundary runs (``movable``): between their fixed ends, by arc length along the
+        # current run, the initial grading (Z along a vertical run, R along a horizontal) scaled to it
+        for code, axis in ((1, 0), (2, 1)):
+            g = self.crater_dir == code
+            lines = range(nc + 1) if axis == 0 else range(nr + 1)
+            for ln in lines:
+                m = g[:, ln] if axis == 0 else g[ln, :]
+                if not m.any():
+                    continue
+                idx = np.flatnonzero(m)
+                br = np.flatnonzero(np.diff(idx) > 1)
+                for a, b in zip(np.concatenate([[0], br + 1]), np.concatenate([br, [len(idx) - 1]])):
+                    ends = np.arange(idx[a] - 1, idx[b] + 2)
+                    if axis == 0:
+                        gi, gj = ends, np.full(len(ends), ln)
+                        ref = self.Zg[ends, ln]
+                    else:
+                        gi, gj = np.full(len(ends), ln), ends
+                        ref = self.Rg[ln, ends]
+                    nodes = self.node[gi, gj]
+                    p = x[nodes]
+                    sl = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+                    st = (ref - ref[0]) / (ref[-1] - ref[0]) * sl[-1]
+                    seg = np.diff(sl)
+                    lim = STEP * np.minimum(seg[:-1], seg[1:])
+                    sn = sl[1:-1] + np.clip(st[1:-1] - sl[1:-1], -lim, lim)
+                    self._on_segment(nodes[1:-1], nodes, sl, sn)
+                    xg[gi[1:-1], gj[1:-1], 0] = np.interp(st[1:-1], sl, p[:, 0])
+                    xg[gi[1:-1], gj[1:-1], 1] = np.interp(st[1:-1], sl, p[:, 1])
+                    xlim[(int(gi[1]), int(gj[1]), "crater")] = (
+                        gi[1:-1], gj[1:-1], np.column_stack([np.interp(sn, sl, p[:, 0]), np.interp(sn, sl, p[:, 1])]))
         d = xg - self.X_init[self.node]
         mi, mj = np.nonzero(interior)
         n = len(mi)
@@ -547,13 +616,13 @@ class WallRezone:
         n_c, n_pt = ops.n_cells, ops.n_pt
         A = alive_b[self.cell]
         xo = X + u
-        interior, slide, j0, jL = self.movable(A)
+        interior, slide, j0, jL = self.movable(A, X)
         xt_full, moved = self.targets(xo, interior, slide, j0, jL)
         mi, mj = np.nonzero(moved)
         if len(mi) == 0:
             return None
         ids = self.node[mi, mj]
-        on_boundary_row = slide[mi, mj] & (mj > 0)      # the surface and bottom rows (Z = Z_i)
+        on_boundary_row = slide[mi, mj] & ((mi == 0) | (mi == self.n_rows))   # the surface and bottom rows (Z = Z_i)
         A8 = A.astype(np.uint8)
         q_old = np.empty(A.shape)
         quad_quality(xo, self.node, A8, q_old)
@@ -673,8 +742,17 @@ class WallRezone:
         KE0 = 0.5 * float(np.sum(M[:, None] * v * v))
         P0 = float(np.sum(M * v[:, 1]))
         M_asm0 = ops.M.copy()
+        # eroded cells with a moved node (the crater's boundary runs): their lumped shares change
+        # with the move but stay out of M
+        touched = np.zeros(len(X), bool)
+        touched[ids] = True
+        dead_t = np.flatnonzero(~np.asarray(alive_b, bool) & touched[ops.cells].any(axis=1))
+        D0 = _cell_shares(ops, rho0, dead_t) if len(dead_t) else None
         ops.move_reference(Xn)
         M_new = M + (ops.M - M_asm0)              # the eroded cells' shares stay removed
+        if D0 is not None:
+            D1 = _cell_shares(ops, rho0, dead_t)
+            M_new -= np.bincount(ops.cells[dead_t].ravel(), (D1 - D0).ravel(), minlength=len(M))
         u_new = u.copy()
         u_new[ids] = xn[ids] - Xn[ids]
         v_new = v.copy()
@@ -699,6 +777,19 @@ class WallRezone:
         return {"u": u_new, "v": v_new, "M": M_new, "point_fields": pf, "cell_fields": cf, "dKE": dKE,
                 "cells": ac, "points": pts, "moved": ids,
                 "q_min_after": float(q_new[aff].min()), "KE0": KE0}
+
+
+def _cell_shares(ops, rho0, cells_sel):
+    """The lumped mass shares ∫ ρ0 φ_a 2π R dA (n_sel, 4) of the selected cells' nodes, from the
+    assembled operators (as ``Crater.mass_shares``: NH[(c, k), a] = 2π w_k φ_a(x_k), W = 2π R w_k)."""
+    NH = ops.NH.tocsr()
+    npt = ops.n_pt
+    pts = np.asarray(cells_sel)[:, None] * npt + np.arange(npt)[None, :]
+    R_pt = ops.W[pts] / np.asarray(NH[pts.ravel()].sum(axis=1)).reshape(pts.shape)
+    cn = ops.cells[cells_sel]
+    phi_w = np.asarray(NH[np.repeat(pts[:, :, None], 4, axis=2).ravel(),
+                          np.repeat(cn[:, None, :], npt, axis=1).ravel()]).reshape(len(cells_sel), npt, 4)
+    return rho0 * np.einsum("cka,ck->ca", phi_w, R_pt)
 
 
 def material_consistency(state, mat, F, pts):
