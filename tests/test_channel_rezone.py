@@ -147,6 +147,8 @@ def test_rezone_settings_reject_bad_values():
         ChannelSettings(rezone_quality=1.5)
     with pytest.raises(InputError, match="rezone_every"):
         ChannelSettings(rezone_every=0)
+    with pytest.raises(InputError, match="rezone_until"):
+        ChannelSettings(rezone_until=0.0)
 
 
 def test_rezoned_channel_run_keeps_its_energy_balance(tmp_path):

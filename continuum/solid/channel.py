@@ -220,6 +220,7 @@ class ChannelSettings(SolverSettings):
     rezone_quality: float = 0.5          # rezone when a layer cell's smallest corner sine falls below this ...
     rezone_slide_wall: bool = True       # the wall nodes below the crater slide along the wall in a rezone
     rezone_slide_crater: bool = False    # the crater boundary's nodes inside its straight runs slide along them
+    rezone_until: float = math.inf       # no rezone after this time (s): a diagnostic (docs/CHANNEL.md)
     rezone_every: int = 10               # ... or its thinnest cell below rezone_ratio of its size after the last
                                          # rezone; checked every this many steps
     shear_viscosity: str = "off"         # the shear part of the artificial viscosity in fluid (molten or cracked)
@@ -237,6 +238,8 @@ class ChannelSettings(SolverSettings):
             raise InputError("ChannelSettings.rezone_layer", self.rezone_layer, "a positive number of wall radii")
         if not (isinstance(self.rezone_quality, (int, float)) and 0.0 < self.rezone_quality < 1.0):
             raise InputError("ChannelSettings.rezone_quality", self.rezone_quality, "a corner sine in (0, 1)")
+        if not (isinstance(self.rezone_until, (int, float)) and self.rezone_until > 0):
+            raise InputError("ChannelSettings.rezone_until", self.rezone_until, "a positive time in s (inf: always)")
         if not (isinstance(self.rezone_every, int) and self.rezone_every >= 1):
             raise InputError("ChannelSettings.rezone_every", self.rezone_every, "an integer >= 1")
         if self.h_surf is not None:
@@ -1353,7 +1356,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         n_steps += 1
         if n_steps > st.max_steps:
             raise SolverError(f"channel: more than {st.max_steps} steps (t={t*1e9:.3g} ns)")
-        if rz is not None and n_steps % st.rezone_every == 0 and t >= rz_start:
+        if rz is not None and n_steps % st.rezone_every == 0 and rz_start <= t < st.rezone_until:
             if rezone_due():
                 rezone_now()
             timers["rezone"] += tp() - t0
