@@ -20,7 +20,13 @@ mass, is unchanged. The wall nodes below the crater (column 0, both wall cells l
 wall: their target is on the current wall polyline (arc length, the initial axial grading scaled to
 the run's current length between its fixed ends), their reference point on the old reference wall
 (a straight line for a constant r_w; for the beam radius r_b(z) the chord error is below 1e-9 of a
-cell, which the coverage check below would see).
+cell, which the coverage check below would see). With ``slide_crater`` (default off) the crater
+boundary's nodes (on faces between a live and an eroded cell) inside a straight run of such faces
+(two collinear boundary faces at the node, no other, the node on its run neighbours' reference chord)
+slide along the run the same way (the initial Z or R grading scaled to the run's current length
+between its fixed ends, the staircase's corners): moving along a straight reference edge, they
+leave the live reference domain unchanged; the eroded cells' lumped shares, which change with such
+a node, stay out of the dynamics' masses.
 
 **Target mesh.** With d = x − X_init the displacement from the *initial* graded mesh, the target is
 the discrete harmonic extension of d into the layer:
