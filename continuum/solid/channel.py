@@ -1086,6 +1086,23 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
     heat_tol = 1e-9 * float(mat.c0) ** 2  # J/kg: the pending heat is handed to the EOS above this (exact booking)
     E_shear = 0.0
 
+    def stable_factor(C_node, dt_):
+        """Per cell the factor (<= 1) that keeps every one of its nodes' viscous damping rate
+        C_a / M_a below 2 cfl / (1.1 dt): what the explicit step carries (the next step is at most 1.1 dt)."""
+        with np.errstate(divide="ignore"):
+            ratio = np.where(C_node > 0, 2.0 * st.cfl * M / (1.1 * dt_ * np.where(C_node > 0, C_node, 1.0)), np.inf)
+        return np.minimum(np.min(ratio[ops.cells], axis=1), 1.0)
+
+    def book_heat(de):
+        """Add the viscous heat de (J/kg per point) to the pending heat; hand what exceeds heat_tol to
+        the EOS (``_heat_points``). True when the points' state (σ among it) changed."""
+        pend[:] += de
+        idx = np.flatnonzero(pend > heat_tol)
+        if len(idx):
+            _heat_points(mat, state, idx, pend[idx])
+            pend[idx] = 0.0
+        return len(idx) > 0
+
     def shear_stress(sig_, u_new_, v_, dt_, rho_c_, h_):
         """The viscous shear stress of the fluid points added to σ_rz = σ_zr (a copy of sig_), its power
         booked as pending heat; heat above heat_tol handed to the EOS (``MaterialModel.set_energy`` on
@@ -1097,24 +1114,15 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         ck.shear_viscosity(el.n_pt, *el.P[:4], ops.W, np.ascontiguousarray(v_[:, 0]),
                            np.ascontiguousarray(v_[:, 1]), *el.Fq[:4], el.J0, mu, fluid.astype(np.uint8),
                            s_q, pw_q, C_sh)
-        # limited to what the explicit step carries: per cell the factor that keeps every one of its
-        # nodes' damping rate C_a / M_a below 2 cfl / (1.1 dt) (the next step is at most 1.1 dt)
-        Cm = np.max(C_sh, axis=1)
-        with np.errstate(divide="ignore"):
-            ratio = np.where(Cm > 0, 2.0 * st.cfl * M / (1.1 * dt_ * np.where(Cm > 0, Cm, 1.0)), np.inf)
-        fcell = np.minimum(np.min(ratio[ops.cells], axis=1), 1.0)
+        fcell = stable_factor(np.max(C_sh, axis=1), dt_)
         lim = fcell < 1.0
         if lim.any():
             s_q[:] *= fcell[cell_of_q]
             pw_q[:] *= fcell[cell_of_q]
             n_shear_limited[0] += int(lim.sum())
         de = pw_q * dt_ / rho0
-        pend[:] += de
         E_shear += float(np.dot(ops.W * rho0, de))
-        idx = np.flatnonzero(pend > heat_tol)
-        if len(idx):
-            _heat_points(mat, state, idx, pend[idx])
-            pend[idx] = 0.0
+        if book_heat(de):
             sig_ = np.asarray(state["sigma"], float)
         out = np.array(sig_, float, copy=True)
         out[:, 0, 1] += s_q
@@ -1144,20 +1152,13 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             run = lambda kk: ck.hourglass_viscosity(ops.X, uu, vv, cells_i64, fl, kk, hh, f_edge, P_edge,  # noqa: E731
                                                     C_edge)
         run(k)
-        with np.errstate(divide="ignore"):
-            ratio = np.where(C_edge > 0, 2.0 * st.cfl * M / (1.1 * dt_ * np.where(C_edge > 0, C_edge, 1.0)), np.inf)
-        fcell = np.minimum(np.min(ratio[ops.cells], axis=1), 1.0)
+        fcell = stable_factor(C_edge, dt_)
         lim = fcell < 1.0
         if lim.any():
             n_shear_limited[0] += int(lim.sum())
             run(k * fcell)
-        de = np.repeat(P_edge * dt_ / (rho0 * V_c), n_pt)
-        pend[:] += de
         E_shear += float(P_edge.sum() * dt_)
-        idx = np.flatnonzero(pend > heat_tol)
-        if len(idx):
-            _heat_points(mat, state, idx, pend[idx])
-            pend[idx] = 0.0
+        book_heat(np.repeat(P_edge * dt_ / (rho0 * V_c), n_pt))
         return f_edge.copy()
 
     def erode_inverted(u_new, v_, t_):
