@@ -469,6 +469,21 @@ class WallRezone:
         self._on_segment(nodes[idx], nodes, s, sn)
         return xt, xl
 
+    def _arc_targets(self, x, nodes, ref):
+        """Targets of a boundary run's inner nodes (``nodes``: the run with its two fixed ends): by arc
+        length along the run's current polyline x[nodes], the reference coordinate ``ref`` along it
+        (its initial grading) scaled to the run's length; and the same moved at most STEP of the
+        neighbouring segments (recorded by ``_on_segment``). Returns (targets, limited), each (n, 2)."""
+        p = x[nodes]
+        sl = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        st = (ref - ref[0]) / (ref[-1] - ref[0]) * sl[-1]
+        seg = np.diff(sl)
+        lim = STEP * np.minimum(seg[:-1], seg[1:])
+        sn = sl[1:-1] + np.clip(st[1:-1] - sl[1:-1], -lim, lim)
+        self._on_segment(nodes[1:-1], nodes, sl, sn)
+        return (np.column_stack([np.interp(st[1:-1], sl, p[:, 0]), np.interp(st[1:-1], sl, p[:, 1])]),
+                np.column_stack([np.interp(sn, sl, p[:, 0]), np.interp(sn, sl, p[:, 1])]))
+
     def _on_segment(self, moving, nodes, s, sn):
         """Record where each step-limited sliding target sits on the current boundary polyline
         (nodes, arc lengths s): the segment (a, b) and the fraction f, so that its reference point
@@ -508,18 +523,8 @@ class WallRezone:
             while ib + 1 < nr and w[ib + 1]:
                 ib += 1
             ends = np.arange(i - 1, ib + 2)
-            p = x[self.node[ends, 0]]
-            sl = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-            Z = self.Zg[ends, 0]
-            st = (Z - Z[0]) / (Z[-1] - Z[0]) * sl[-1]
-            seg = np.diff(sl)
-            lim = STEP * np.minimum(seg[:-1], seg[1:])
-            sn = sl[1:-1] + np.clip(st[1:-1] - sl[1:-1], -lim, lim)
-            self._on_segment(self.node[ends[1:-1], 0], self.node[ends, 0], sl, sn)
-            xg[ends[1:-1], 0, 0] = np.interp(st[1:-1], sl, p[:, 0])
-            xg[ends[1:-1], 0, 1] = np.interp(st[1:-1], sl, p[:, 1])
-            xlim[(i, "wall")] = (ends[1:-1], np.zeros(len(sn), np.int64),
-                                 np.column_stack([np.interp(sn, sl, p[:, 0]), np.interp(sn, sl, p[:, 1])]))
+            xg[ends[1:-1], 0], lim_xy = self._arc_targets(x, self.node[ends, 0], self.Zg[ends, 0])
+            xlim[(i, "wall")] = (ends[1:-1], np.zeros(len(lim_xy), np.int64), lim_xy)
             i = ib + 1
         # the crater's boundary runs (``movable``): between their fixed ends, by arc length along the
         # current run, the initial grading (Z along a vertical run, R along a horizontal) scaled to it
@@ -540,18 +545,8 @@ class WallRezone:
                     else:
                         gi, gj = np.full(len(ends), ln), ends
                         ref = self.Rg[ln, ends]
-                    nodes = self.node[gi, gj]
-                    p = x[nodes]
-                    sl = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-                    st = (ref - ref[0]) / (ref[-1] - ref[0]) * sl[-1]
-                    seg = np.diff(sl)
-                    lim = STEP * np.minimum(seg[:-1], seg[1:])
-                    sn = sl[1:-1] + np.clip(st[1:-1] - sl[1:-1], -lim, lim)
-                    self._on_segment(nodes[1:-1], nodes, sl, sn)
-                    xg[gi[1:-1], gj[1:-1], 0] = np.interp(st[1:-1], sl, p[:, 0])
-                    xg[gi[1:-1], gj[1:-1], 1] = np.interp(st[1:-1], sl, p[:, 1])
-                    xlim[(int(gi[1]), int(gj[1]), "crater")] = (
-                        gi[1:-1], gj[1:-1], np.column_stack([np.interp(sn, sl, p[:, 0]), np.interp(sn, sl, p[:, 1])]))
+                    xg[gi[1:-1], gj[1:-1]], lim_xy = self._arc_targets(x, self.node[gi, gj], ref)
+                    xlim[(int(gi[1]), int(gj[1]), "crater")] = (gi[1:-1], gj[1:-1], lim_xy)
         d = xg - self.X_init[self.node]
         mi, mj = np.nonzero(interior)
         n = len(mi)
