@@ -48,6 +48,45 @@ def test_crater_lumped_mass_shares_sum_to_the_assembled_mass():
     assert np.sum(cr.pidx == 2) >= 3 and np.sum(cr.pidx == 3) >= 3
 
 
+def test_ejecta_in_flight_are_the_failed_leaving_cells_connected_to_the_vacuum():
+    """Crater.in_flight / end_state: a failed layer flying up faster than the detachment speed is
+    taken out as a whole (a chain from the surface), a failed layer moving slower, an intact layer
+    flying up and a failed pocket under intact matter are not; the remaining boundary is the inner
+    face of each row's first remaining cell."""
+    from meshes.channel import channel_nodes, meridian_mesh
+    from continuum.solid.channel import Crater, MeridianOperators
+    nodes = channel_nodes(lambda z: 0.2e-6 + 0.02 * z, 4e-6, 2e-6, 0.07e-6, 0.07e-6, 1.2, 1.2, 1e-6, 1e-6)
+    ops = MeridianOperators(meridian_mesh(MPI.COMM_SELF, nodes), 2638.0)
+    cr = Crater(ops, 2638.0, cone_deg=60.0, v_detach=64.0)
+    n_c = ops.n_cells
+    v = np.zeros((len(ops.X), 2))
+    failed = np.zeros(n_c, bool)
+    # rows 0-2, columns 0-3: failed, flying up at 200 m/s (and 50 m/s outward: within the cone)
+    blob = cr.cell[0:3, 0:4].ravel()
+    failed[blob] = True
+    v[np.unique(ops.cells[blob])] = (50.0, -200.0)
+    # a failed pocket (rows 6-7, columns 0-1) moving up as fast, but under intact rows 3-5
+    pocket = cr.cell[6:8, 0:2].ravel()
+    failed[pocket] = True
+    v[np.unique(ops.cells[pocket])] = (0.0, -200.0)
+    fly = cr.in_flight(v, failed)
+    assert fly[0:3, 0:4].all()
+    # column 4 of rows 0-2 shares nodes with the blob (mean speed > 64 m/s) but is intact: stays
+    assert not fly[:, 4:].any() and not fly[3:].any()
+    # the same layer slower than the detachment speed stays
+    assert not cr.in_flight(0.3 * v, failed).any()
+    # the same layer intact stays
+    assert not cr.in_flight(v, np.zeros(n_c, bool)).any()
+    x = ops.X.copy()
+    end = cr.end_state(x, v, failed)
+    assert end["in_flight_cells"] == 12
+    assert end["in_flight_mass_kg"] == pytest.approx(cr.m_cn[blob].sum(), rel=1e-12)
+    b = end["boundary"]
+    # rows 0-2: the inner face of column 4; below: the wall (column 0)
+    assert np.allclose(b[0:3, 0], ops.X[cr.node[0:3, 4]]) and np.allclose(b[3:, 0], ops.X[cr.node[3:-1, 0]])
+    assert cr.alive_grid.all()                       # the crater itself is not changed
+
+
 def test_a_wall_cell_that_is_not_ejecta_still_stops_with_a_physical_message():
     """Erosion on, but an intact (no damage, no melting) crystal under an extreme pressure: its
     inverting cells are not failed, so none is ejecta and the run stops with the inverted-element

@@ -272,6 +272,8 @@ class ChannelResult:
     X_nodes: np.ndarray | None = None    # (n_node, 2) reference positions of all nodes
     u_end: np.ndarray | None = None      # (n_node, 2) their displacement at the end
     cells: np.ndarray | None = None      # (n_cells, 4) node indices (tensor-product order)
+    boundary_end: np.ndarray | None = None   # (n_rows, 2, 2) with erosion: the remaining matter's inner
+                                         # boundary at the end, ejecta in flight out (Crater.end_state)
 
     @property
     def depth(self) -> np.ndarray:
@@ -862,6 +864,64 @@ class Crater:
         self.n_eroded += 1
         self.events.append((float(t), k, j, float(vm[0]), float(vm[1])))   # time, row, col, mean v_r, v_z
         self.faces()
+
+    def in_flight(self, v, failed_c) -> np.ndarray:
+        """(n_rows, n_cols) the live cells that are crater ejecta in flight: failed (``failed_c``),
+        leaving (``leaving``: faster than the detachment speed, out through the mouth or a fin held by
+        one face) and connected to the crater's vacuum through such cells (``path``) — every cell the
+        erosion would remove as soon as the mesh could no longer follow it (the erosion waits for an
+        inverted point only because until then the Lagrangian mesh can carry the ejecta). Peeled
+        until none is left, since a removed cell exposes the next; the same tests as ``ejecta``,
+        vectorised over the grid. The crater itself is not changed."""
+        A = self.alive_grid.copy()
+        vm = v[self.cellnodes].mean(axis=1)                               # (n_c, 2) mean nodal velocity
+        speed = np.hypot(vm[:, 0], vm[:, 1])
+        cand_c = failed_c & (speed >= self.v_detach)
+        out_c = -vm[:, 1] > math.cos(math.radians(self.cone_deg)) * speed
+        cand, out = cand_c[self.cell], out_c[self.cell]
+        flying = np.zeros_like(A)
+
+        def shifted(G, fill):
+            """The four face neighbours' values of G (fill outside the grid)."""
+            up = np.full_like(G, fill); up[1:] = G[:-1]
+            dn = np.full_like(G, fill); dn[:-1] = G[1:]
+            lf = np.full_like(G, fill); lf[:, 1:] = G[:, :-1]
+            rt = np.full_like(G, fill); rt[:, :-1] = G[:, 1:]
+            return up, dn, lf, rt
+
+        while True:
+            nb = shifted(A, True)
+            open_ = ~(nb[0] & nb[1] & nb[2] & nb[3])
+            open_[0] = True                                               # the free surface above row 0
+            nb0 = shifted(A, False)
+            attached = sum(x.astype(int) for x in nb0)
+            leave = A & cand & (out | (attached <= 1))
+            F = leave & open_
+            while True:                                                   # chains of leaving cells
+                grown = leave & (F | np.logical_or.reduce(shifted(F, False)))
+                if np.array_equal(grown, F):
+                    break
+                F = grown
+            if not F.any():
+                return flying
+            flying |= F
+            A &= ~F
+
+    def end_state(self, x, v, failed_c) -> dict:
+        """The crater at the run's end, read as the paper reads a crater after the event: the ejecta
+        still in flight (``in_flight``) taken out, the remaining matter's inner boundary per row (the
+        inner face of each row's first remaining cell, current positions ``x``). Returns
+        ``in_flight_cells``, ``in_flight_mass_kg`` and ``boundary`` (n_rows, 2, 2): per row the (r, z)
+        of the face's top and bottom nodes."""
+        fly = self.in_flight(v, failed_c)
+        A = self.alive_grid & ~fly
+        jw = np.argmax(A, axis=1)
+        k = np.arange(self.n_rows)
+        top, bot = self.node[k, jw], self.node[k + 1, jw]
+        b = np.stack([x[top], x[bot]], axis=1)
+        b[~A.any(axis=1)] = np.nan                                        # a row with nothing left
+        return {"in_flight_cells": int(fly.sum()), "in_flight_mass_kg": float(self.m_cn[self.cell[fly]].sum()),
+                "boundary": b}
 
     def describe(self) -> dict:
         rows = np.flatnonzero(~self.alive_grid.all(axis=1))
@@ -1496,12 +1556,15 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         energy["mechanical_error"] = float(np.max(np.abs(h["Wp"] - (h["KE"] + h["Wint"] + h["Wout"] + h["Wdamp"]
                                                                      + h["EjK"] + h["remap"]))) / scale)
     timers["setup"] = setup
+    crater_end = (crater.end_state(X + u, v_int if n_steps else v, failed_cells()) if crater is not None else None)
     info = {"n_steps": n_steps, "n_cells": comm.allreduce(n_c, op=MPI.SUM),
             "n_nodes": comm.allreduce(ops.n_owned, op=MPI.SUM), "n_points": comm.allreduce(n_q, op=MPI.SUM),
             "n_wall_segments": n_seg_g,
             "ranks": comm.size, "wall_time_s": _time.perf_counter() - t_wall0, "timers_s": timers,
             "t_end": t_end, "h_wall": h_wall, "piston": law.describe(),
             "erosion": crater.describe() if crater is not None else None,
+            "crater_end": ({k: crater_end[k] for k in ("in_flight_cells", "in_flight_mass_kg")}
+                           if crater_end is not None else None),
             "geometry": "sphere" if sphere else "channel",
             "shear_viscosity_J": E_shear, "shear_viscosity_limited": n_shear_limited[0],
             "rezone": ({"n_rezone": sum(1 for r in rz_log if r[1] > 0), "layer_m": rz.D,
@@ -1521,4 +1584,5 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
                          ]}
     return ChannelResult(t=h["t"], X_wall=Xw_all[w_order].copy(), x_wall=h["x"], p_wall=h["p"], energy=energy,
                          r_max=np.concatenate(comm.allgather(r_max))[w_order], info=info, X_nodes=X.copy(),
-                         u_end=u.copy(), cells=ops.cells.copy(), fields=fields)
+                         u_end=u.copy(), cells=ops.cells.copy(), fields=fields,
+                         boundary_end=crater_end["boundary"] if crater_end is not None else None)

@@ -18,9 +18,10 @@ the hot channel is the quasi-1D gas column open to vacuum at the mouth (the pist
 slice: ``[slice.piston]`` and the MD hand-off with effects.md_piston, the same ``PistonParams``);
 the material is the ONE model with the scene's effects (strength, damage, thermal_softening).
 
-Outputs: ``channel_profile.csv`` (``depth_um,r_final_um,r_max_um``: the wall node at each row
-boundary of the mesh, its final depth below the original surface, its final radius and the
-largest radius of the wall at that row boundary), ``channel.json`` (cells, ranks, steps, wall
+Outputs: ``channel_profile.csv`` (``depth_um,r_final_um,r_max_um``: at each row boundary of the
+mesh the final wall — with erosion the remaining matter's inner boundary, the ejecta still in
+flight taken out (``final_wall``) — its final depth below the original surface, its final radius,
+and the largest radius of the wall at that row boundary), ``channel.json`` (cells, ranks, steps, wall
 time, energy terms, vented and ejected mass, crater depth), ``fig_channel.png`` (final and
 largest wall radius vs depth; the paper's near-surface ξ2 points of Fig. 4D when the beam is the
 paper's; the slice's r_final at its depths when the ``radius_vs_depth`` output is in the run) and
@@ -156,8 +157,7 @@ def profile_numbers(res) -> dict:
     """The paper's near-surface statements as numbers from a run: the final wall radius within
     1 µm of the surface (min, max over the wall nodes there), at 21 µm, at 10 µm, whether it
     decreases from the surface to 21 µm (r(≤1 µm) mean > r(10 µm) > r(21 µm))."""
-    z = res.x_wall[-1, :, 1]
-    r = res.r_final
+    z, r = final_wall(res)
     order = np.argsort(z)
     z, r, rmax = z[order], r[order], res.r_max[order]
     near = z <= 1e-6
@@ -171,6 +171,24 @@ def profile_numbers(res) -> dict:
         rs = float(r[near].mean() * 1e6)
         out["decreasing_0_21um"] = bool(rs > out["r_final_10um_um"] > out["r_final_21um_um"])
     return out
+
+
+def final_wall(res) -> tuple[np.ndarray, np.ndarray]:
+    """(z, r) of the final wall at each row boundary of the mesh (the order of ``res.x_wall``): with
+    erosion the remaining matter's inner boundary, the crater's ejecta still in flight taken out
+    (``ChannelResult.boundary_end``, ``Crater.end_state``): at each row boundary the node of the
+    narrower of the two rows; without erosion the wall nodes' final positions."""
+    if res.boundary_end is None:
+        return res.x_wall[-1, :, 1], res.r_final
+    b = res.boundary_end                                  # (n_rows, 2 (top, bottom), 2 (r, z))
+    n = len(b)
+    cand = np.full((n + 1, 2, 2), np.inf)
+    cand[:-1, 0] = b[:, 0]
+    cand[1:, 1] = b[:, 1]
+    cand[~np.isfinite(cand[:, :, 0])] = np.inf
+    pick = np.argmin(cand[:, :, 0], axis=1)
+    x = cand[np.arange(n + 1), pick]
+    return x[:, 1], x[:, 0]
 
 
 def wall_radius_at(res, depth: float) -> np.ndarray:
@@ -195,10 +213,13 @@ def _figure(res, beam, paper: bool, slice_rows, validity):
     import matplotlib.pyplot as plt
     from coupling.paper import not_shown
     from coupling.validity import stamp
-    z = res.x_wall[-1, :, 1] * 1e6
+    z, r_fin = final_wall(res)
+    z = z * 1e6
     o = np.argsort(z)
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot(z[o], res.r_final[o] * 1e6, "-", color="tab:blue", label="channel (r, z): final wall radius")
+    ax.plot(z[o], r_fin[o] * 1e6, "-", color="tab:blue",
+            label="channel (r, z): final wall radius" + (" (ejecta in flight out)" if res.boundary_end is not None
+                                                         else ""))
     ax.plot(z[o], res.r_max[o] * 1e6, "--", color="tab:blue", alpha=0.6, label="channel (r, z): largest wall radius")
     ax.plot(res.X_wall[:, 1] * 1e6, res.X_wall[:, 0] * 1e6, ":", color="0.5", label="initial wall (beam radius)")
     if slice_rows:
@@ -267,10 +288,10 @@ def channel(ctx: StageContext) -> dict:
             ctx.progress(min(int(1000 * t / t_end), 1000), 1000, text)
         res, beam = run_scene(scene, ctx.inputs.get("md_handoff"), prog)
         paper = paper_match([beam], scene.material.name)["E2"] is not None
-        z = res.x_wall[-1, :, 1]
+        z, r_fin = final_wall(res)
         o = np.argsort(z)
         ctx.write_csv("channel_profile.csv", ["depth_um", "r_final_um", "r_max_um"],
-                      np.column_stack([z[o] * 1e6, res.r_final[o] * 1e6, res.r_max[o] * 1e6]))
+                      np.column_stack([z[o] * 1e6, r_fin[o] * 1e6, res.r_max[o] * 1e6]))
         E = res.energy
         ctx.write_csv("channel_history.csv", ["t_ns", "r_1um_um", "r_21um_um", "piston_work_J", "kinetic_J",
                                               "internal_J", "remap_J"],
