@@ -112,7 +112,7 @@ import numpy as np
 from xcav.errors import InputError, SolverError
 
 from continuum.solid.energy import energy_balance
-from continuum.solid.piston import GasPiston, PistonParams
+from continuum.solid.piston import GasPiston, PistonParams, cavity_law
 from continuum.solid.problem import SolidProblem, SolverSettings
 from continuum.solid.viscosity import bulk_viscosity, signal_speed
 
@@ -129,14 +129,57 @@ def _check_length(quantity, v, allowed="a positive finite length"):
         raise InputError(quantity, v, allowed)
 
 
+def _scalar_or_call(f, z):
+    return np.asarray(f(z), float) if callable(f) else np.full(np.shape(z), float(f))
+
+
+class MeltRadius:
+    """The wall of the deposition profile: r_w(z) = the hot channel's radius r_m at depth depth0 + z
+    (``HotChannel.gaussian(thermo, ξ(z), r_1e(z)).r_core``: the edge of the completely molten
+    matter, the slice's wall), vectorised over z (a Python loop over the mesh's node rows, once)."""
+
+    def __init__(self, thermo, xi, r_1e, depth0: float):
+        self.thermo, self.xi, self.r_1e, self.depth0 = thermo, xi, r_1e, float(depth0)
+
+    def core(self, z_abs: float, n_rings: int = 8):
+        """The hot channel at the absolute depth z_abs (None: nothing melts completely there)."""
+        from continuum.solid.hotcore import HotChannel
+        xi = float(_scalar_or_call(self.xi, z_abs))
+        return HotChannel.gaussian(self.thermo, xi, float(_scalar_or_call(self.r_1e, z_abs)), n_rings)
+
+    def __call__(self, z):
+        zz = np.atleast_1d(np.asarray(z, float)) + self.depth0
+        out = np.empty(zz.shape)
+        for i, za in enumerate(zz):
+            c = self.core(float(za))
+            if c is None:
+                raise InputError("ChannelProblem.xi", float(_scalar_or_call(self.xi, za)),
+                                 f"an energy density on the axis above the complete-melting energy "
+                                 f"{self.thermo.xi_melt:.4g} J/m3 at every depth of the domain (at "
+                                 f"z = {za:.4g} m the deposition profile melts nothing completely: no hot channel)")
+            out[i] = c.r_core
+        return out if np.ndim(z) else float(out[0])
+
+
 @dataclass(kw_only=True)
 class ChannelProblem(SolidProblem):
     """The channel: a cavity wall r_w(z) from the free surface z = 0 down to z_max, solid out to
     r_out (``meshes.channel``). ``xi``: the absorbed energy density on the axis, a number or a
     callable ξ(z) (the gas piston's ΔP per depth); ``r_wall``: a number or a callable r_w(z).
     ``surface_bc = "roller"`` replaces the free surface by a symmetry plane (u_z = 0): the
-    z-invariant strip that must reproduce the depth slice."""
-    r_wall: object                       # m, wall radius: number or callable r_w(z)
+    z-invariant strip that must reproduce the depth slice.
+
+    The depth slice's end-state hot channel (``hot_channel``, a ``continuum.solid.hotcore.CoreThermo``,
+    with ``r_1e``, the 1/e radius of the Gaussian deposition ξ(r, z) = ξ(z) exp(−r²/r_1e(z)²), a number
+    or a callable of the depth): the wall starts at the melt radius r_m(z) (``MeltRadius``; ``r_wall``
+    is then derived, not given), every wall segment's piston is the slice's hot-channel ``GasPiston`` at
+    its depth (``cavity_law(..., core=HotChannel.gaussian(...))``: the vapour's E_drive as the γ-gas over
+    A_v with A_off, the condensed, crushable stop A_cond), and the crystal outside r_m is heated at
+    t = 0 by the profile's tail (per cell the exact radial integral of ξ over its mid-depth chord at the
+    cell's depth, ``HotChannel.annulus_energy``)."""
+    r_wall: object = None                # m, wall radius: number or callable r_w(z) (None with the hot channel)
+    r_1e: object = None                  # m, 1/e radius of the Gaussian deposition: number or callable r_1e(z)
+    hot_channel: object = None           # CoreThermo of the hot channel (None: the top-hat gas piston)
     z_max: float                         # m, depth of the domain (bottom roller)
     r_out: float = 40e-6                 # m, far radial boundary
     xi: object = 0.0                     # J/m3 on the axis: number or callable ξ(z)
@@ -157,6 +200,8 @@ class ChannelProblem(SolidProblem):
             raise InputError("ChannelProblem.depth0", self.depth0, "a depth >= 0")
         if not _length_ok(self.r_out):
             raise InputError("ChannelProblem.r_out", self.r_out, "a positive finite outer radius")
+        if self.r_1e is not None or self.hot_channel is not None:
+            self._hot_channel_checks()
         if not (callable(self.r_wall) or isinstance(self.r_wall, (int, float))):
             raise InputError("ChannelProblem.r_wall", self.r_wall, "a wall radius (m) or a callable r_w(z)")
         if not callable(self.r_wall):
@@ -180,6 +225,31 @@ class ChannelProblem(SolidProblem):
         if not callable(self.xi) and not (isinstance(self.xi, (int, float)) and self.xi >= 0
                                           and math.isfinite(self.xi)):
             raise InputError("ChannelProblem.xi", self.xi, "a non-negative energy density or a callable ξ(z)")
+
+
+    def _hot_channel_checks(self):
+        """The deposition profile's combinations; derives the wall r_w(z) = r_m(depth0 + z)."""
+        if self.hot_channel is None:
+            raise InputError("ChannelProblem.r_1e", self.r_1e, "a deposition profile needs the hot channel "
+                             "(hot_channel = CoreThermo of the material)")
+        if self.r_1e is None:
+            raise InputError("ChannelProblem.hot_channel", "CoreThermo", "the hot channel with its deposition "
+                             "profile r_1e (the channel model has no top-hat hot channel)")
+        if not callable(self.r_1e) and not _length_ok(self.r_1e):
+            raise InputError("ChannelProblem.r_1e", self.r_1e, "a positive 1/e radius of the deposition (or r_1e(z))")
+        if not isinstance(self.piston, PistonParams):
+            raise InputError("ChannelProblem.piston", type(self.piston).__name__,
+                             "the gas piston (PistonParams) with the hot channel")
+        if self.r_wall is not None and not isinstance(self.r_wall, MeltRadius):
+            raise InputError("ChannelProblem.r_wall", self.r_wall, "none with the deposition profile (the wall "
+                             "starts at the melt radius r_m(z) of the hot channel)")
+        self.r_wall = MeltRadius(self.hot_channel, self.xi, self.r_1e, self.depth0)
+
+    def cores(self, z_abs, n_rings: int):
+        """The hot channel (``HotChannel``) at each absolute depth of ``z_abs`` (None without one)."""
+        if self.hot_channel is None:
+            return None
+        return [self.r_wall.core(float(z), n_rings) for z in z_abs]
 
 
 @dataclass(kw_only=True)
@@ -587,9 +657,11 @@ class SegmentPistons:
     evaluated by the compiled ``continuum.solid.channel_kernel``. The Python ``GasPiston``s stay
     the reference (``laws``)."""
 
-    def __init__(self, params: PistonParams, xi, r0, z, rho_material):
-        self.laws = [GasPiston(params, xi=float(x), r_b=float(r), z=float(zz), rho_material=rho_material)
-                     for x, r, zz in zip(xi, r0, z)]
+    def __init__(self, params: PistonParams, xi, r0, z, rho_material, cores=None):
+        cores = [None] * len(r0) if cores is None else cores
+        self.hot = cores[0] is not None if len(cores) else False
+        self.laws = [cavity_law(params, xi=float(x), r_b=float(r), z=float(zz), rho_material=rho_material, core=c)
+                     for x, r, zz, c in zip(xi, r0, z, cores)]
         self.PP = np.ascontiguousarray(np.stack([g.as_array() for g in self.laws]))
         self.t_unloaded = max(g.t_unloaded for g in self.laws)
 
@@ -603,9 +675,16 @@ class SegmentPistons:
 
     def describe(self):
         d = self.laws[0].describe()
-        return {"kind": "gas piston per wall segment", "n_segments": len(self.laws),
-                "dP_Pa_surface": self.laws[0].dP, "dP_Pa_bottom": self.laws[-1].dP,
-                "t_delay_s_bottom": self.laws[-1].t_d, "gamma": d["gamma"], "tau": d["tau"]}
+        out = {"kind": "gas piston per wall segment", "n_segments": len(self.laws),
+               "dP_Pa_surface": self.laws[0].dP, "dP_Pa_bottom": self.laws[-1].dP,
+               "t_delay_s_bottom": self.laws[-1].t_d, "gamma": d["gamma"], "tau": d["tau"],
+               "contract": "hot channel (deposition profile)" if self.hot else "top-hat gas in the beam radius"}
+        if self.hot:
+            top, bot = self.laws[0].core, self.laws[-1].core
+            out["kind"] = "hot-channel gas piston per wall segment (the slice's end-state law)"
+            out["hot_channel_surface"] = top.describe()
+            out["hot_channel_bottom"] = bot.describe()
+        return out
 
 
 class ColumnPistons:
@@ -622,18 +701,36 @@ class ColumnPistons:
         self.PP_liq = seg_law.PP.copy()
         self.PP_liq[:, P_DP] = 0.0
         self.PP_liq[:, P_PRES] = 0.0
+        # the segment laws' gas: ΔP over A0 (with the hot channel: ΔP = (γ−1) E_drive/A_v over A_v, the
+        # vapour's energy per length E_drive), in the part of the cavity open to the vapour, A − A_off
+        # (A_off: the channel's liquid; 0 for the top hat), floored as GasPiston._gas_area floors it
         A0 = np.array([g.A0 for g in laws])
         p0 = np.array([g.dP for g in laws])
+        if np.any(~(A0 > 0)):
+            k = int(np.argmin(A0))
+            raise InputError("ChannelProblem.gas_column", True,
+                             f"vapour at every depth (the hot channel at wall segment {k} has no matter above "
+                             f"complete vaporisation: ξ on the axis below ξ_vap); use the per-depth piston law")
+        self.A_off = np.array([g.A_off for g in laws])
+        self.A_floor = np.where(self.A_off > 0.0, 1e-3 * A0, 0.0)
+        # faces: the mean of the two cells' (the ends: their cell's)
+        self.A_off_f = np.concatenate([self.A_off[:1], 0.5 * (self.A_off[1:] + self.A_off[:-1]), self.A_off[-1:]])
+        self.A_floor_f = np.concatenate([self.A_floor[:1], 0.5 * (self.A_floor[1:] + self.A_floor[:-1]),
+                                         self.A_floor[-1:]])
         self.col = GasColumn(dz, A0, p0, laws[0].p.rho0, laws[0].p.gamma, open_mouth)
         self.t = 0.0
         self.Af = None
         self.t_unloaded = None                       # the column says when (no delay law)
         self._liq = np.zeros(len(laws))
 
+    def gas_area(self, r_seg):
+        """The cells' area open to the vapour, max(π r² − A_off, floor)."""
+        return np.maximum(math.pi * r_seg * r_seg - self.A_off, self.A_floor)
+
     def pressure(self, t, r_seg, out, r_face=None):
         from continuum.solid.channel_kernel import column_pressure
-        A = math.pi * r_seg * r_seg
-        Af = math.pi * r_face * r_face
+        A = self.gas_area(r_seg)
+        Af = np.maximum(math.pi * r_face * r_face - self.A_off_f, self.A_floor_f)
         if self.Af is None:
             self.Af = Af
         if t > self.t:
@@ -646,9 +743,10 @@ class ColumnPistons:
 
     def stiffness(self, r_seg, out):
         from continuum.solid.channel_kernel import column_stiffness
-        # the adiabatic gas's |dp/dr| = 2γ p / r per segment, plus the liquid stop's
+        # the adiabatic gas's |dp/dr| = 2γ p (A/A_gas) / r per segment (GasPiston.stiffness), plus the
+        # liquid stop's
         column_stiffness(self.PP_liq, r_seg, out)
-        out += 2.0 * self.col.gamma * self.col.p / r_seg
+        out += 2.0 * self.col.gamma * self.col.p * (math.pi * r_seg * r_seg / self.gas_area(r_seg)) / r_seg
         return out
 
     def describe(self):
@@ -887,6 +985,29 @@ def _heat_points(mat, state, idx, de):
         state[k] = a
 
 
+def _tail_heating(mat, state, ops, X, Xm_g, laws, n_pt):
+    """The tail of the deposition profile heats the crystal outside the hot channel, isochorically at
+    t = 0, as in the slice: every cell takes the mean of ξ(r) over its mid-depth chord r_in … r_out at
+    its row's depth (the exact radial integral ``HotChannel.annulus_energy`` of the row's wall segment's
+    hot channel, divided by ρ0 π (r_out² − r_in²)) at all its points; r_in, r_out the means of the two
+    innermost and the two outermost reference nodes of the cell. On a z-invariant strip this is the
+    slice's cell average exactly; where the wall slants, the chord's annulus differs from the cell's
+    volume by O(h² r_w''): the deposited energy per row is then ρ0 Σ V_c e_c, not ∫ξ dA dz exactly."""
+    Xc = X[ops.cells]                                     # (n_c, 4, 2) reference nodes of the cells
+    Rs = np.sort(Xc[:, :, 0], axis=1)
+    r_in, r_out = 0.5 * (Rs[:, 0] + Rs[:, 1]), 0.5 * (Rs[:, 2] + Rs[:, 3])
+    # the structured mesh: a cell's mean depth is its row's wall-segment mid depth
+    row = np.searchsorted(Xm_g[:, 1], Xc[:, :, 1].mean(axis=1) - 1e-6 * float(np.min(np.diff(Xm_g[:, 1]))
+                                                                               if len(Xm_g) > 1 else 0.0))
+    row = np.clip(row, 0, len(Xm_g) - 1)
+    E = np.empty(len(r_in))
+    for k in np.unique(row):                              # one hot channel per row (setup only)
+        m = row == k
+        E[m] = laws[k].core.annulus_energy(r_in[m], r_out[m])
+    e = E / (mat.rho0 * math.pi * (r_out ** 2 - r_in ** 2))
+    mat.set_energy(state, np.repeat(e, n_pt))
+
+
 def mesh_nodes(pb, st: ChannelSettings):
     """(node positions, first wall element) of the problem's meridian mesh: the size laws of
     ``meshes.channel`` with the settings' h_wall / h_surf, else r_wall(0) / n_wall (what
@@ -985,7 +1106,9 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             raise InputError("SphereProblem.piston", "PistonParams", "a prescribed pressure law (verification geometry)")
         z_seg = pb.depth0 + Xm_g[:, 1]
         xi = pb.xi(z_seg) if callable(pb.xi) else np.full(n_seg_g, float(pb.xi))
-        law = SegmentPistons(pb.piston, np.broadcast_to(xi, (n_seg_g,)), Xm_g[:, 0], z_seg, rho0)
+        # with the deposition profile: the slice's hot channel at each segment's depth
+        cores = pb.cores(z_seg, st.slow.core_rings) if getattr(pb, "hot_channel", None) is not None else None
+        law = SegmentPistons(pb.piston, np.broadcast_to(xi, (n_seg_g,)), Xm_g[:, 0], z_seg, rho0, cores=cores)
         if pb.gas_column:
             law = ColumnPistons(law, dz_g, open_mouth=pb.surface_bc == "free")
     else:
@@ -1053,7 +1176,9 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
 
     # ---- state
     state = mat.init_state(n_q)
-    e_ref = np.asarray(state["e"], float).copy()
+    if isinstance(law, (SegmentPistons, ColumnPistons)) and (law.seg if isinstance(law, ColumnPistons) else law).hot:
+        _tail_heating(mat, state, ops, X, Xm_g, (law.seg if isinstance(law, ColumnPistons) else law).laws, n_pt)
+    e_ref = np.asarray(state["e"], float).copy()          # after the tail heating: the energy balance's zero
     cell_of_q = np.repeat(np.arange(n_c), n_pt)
     u = np.zeros((n_node, 2))
     v = np.zeros((n_node, 2))

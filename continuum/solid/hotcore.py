@@ -201,6 +201,17 @@ class HotChannel:
         r = self.info.get("r_vap")
         return math.pi * r * r if r is not None else (self.A0 if self.E_drive > 0 else 0.0)
 
+    def annulus_energy(self, r_in, r_out):
+        """∫ ξ dA over the annuli r_in < r < r_out (J/m; arrays): the exact integral of the
+        deposition, π a² ξ_a (e^{−r_in²/a²} − e^{−r_out²/a²}) for the Gaussian, ξ_a times the
+        annulus' part inside r_b for the top hat. What heats the crystal outside the channel at
+        t = 0 (the slice's cells, the channel's cells at their depth)."""
+        if self.profile == "gaussian":
+            a2 = self.info["r_1e"] ** 2
+            return math.pi * a2 * self.info["xi_axis"] * (np.exp(-r_in ** 2 / a2) - np.exp(-r_out ** 2 / a2))
+        rb = self.info["r_b"]
+        return self.info["xi_axis"] * math.pi * (np.minimum(r_out, rb) ** 2 - np.minimum(r_in, rb) ** 2)
+
     @property
     def e_heat(self) -> float:
         """Specific energy of the condensed channel matter (J/kg)."""

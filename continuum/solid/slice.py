@@ -280,8 +280,7 @@ def run_slice(problem: SliceProblem, settings: SolverSettings | None = None, com
     if core is not None and core.profile == "gaussian":
         # the tail of the profile heats the crystal outside the hot channel, isochorically at t = 0
         # (cell averages of ξ(r) = ξ_a exp(−r²/a²), exact integrals: the deposited energy is kept)
-        a2 = pb.r_1e ** 2
-        E_cell = math.pi * a2 * xi * (np.exp(-R[:-1] ** 2 / a2) - np.exp(-R[1:] ** 2 / a2))
+        E_cell = core.annulus_energy(R[:-1], R[1:])
         mat.set_energy(state, E_cell / (rho0 * math.pi * (R[1:] ** 2 - R[:-1] ** 2)))
     s.e_ref = state["e"].copy()                    # internal energy at t = 0 (energy balance zero)
     s.u = u = np.zeros(n_node)

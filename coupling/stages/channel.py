@@ -13,9 +13,13 @@ Scene table ``[channel]`` (all optional)::
     rezone = true               # the ALE rezone of the wall layer (continuum.solid.channel_rezone)
     preset = "fast"             # resolution (CHANNEL_PRESETS); absent: [resolution] preset
 
-The wall starts at the beam radius r_b(z) (Eq. 3), each wall segment carries ξ(z) on the axis (Eq. 4);
-the hot channel is the quasi-1D gas column open to vacuum at the mouth (the piston contract of the
-slice: ``[slice.piston]`` and the MD hand-off with effects.md_piston, the same ``PistonParams``);
+With ``[effects] deposition_profile`` (on by default, as for the slice) the channel runs on the slice's
+end-state hot channel: the wall starts at the melt radius r_m(z) of the Gaussian deposition (Eq. 4),
+every wall segment carries the slice's hot-channel piston at its depth (its condensed, crushable stop;
+the vapour's E_drive in the gas column), the crystal outside r_m is heated by the profile's tail.
+Without it the wall starts at the beam radius r_b(z) (Eq. 3), each wall segment carries ξ(z) on the
+axis (Eq. 4) as a top-hat gas with the liquid stop. The hot channel's gas is the quasi-1D gas
+column open to vacuum at the mouth (the piston contract of the slice: ``[slice.piston]`` and the MD hand-off with effects.md_piston, the same ``PistonParams``);
 the material is the ONE model with the scene's effects (strength, damage, thermal_softening).
 
 Outputs: ``channel_profile.csv`` (``depth_um,r_final_um,r_max_um``: the wall node at each row
@@ -111,7 +115,16 @@ def channel_problem(scene, beam, mat: dict, piston, **kw):
     if not eff.get("unloading", True):
         piston = replace(piston, unloading=False)
     sec = scene.channel
-    args = dict(material=solid_material(mat, eff), piston=piston, r_wall=beam.r_beam, xi=beam.xi_axis,
+    model = solid_material(mat, eff)
+    if eff.get("deposition_profile", False):
+        # the slice's end-state hot channel (coupling.stages.slice.slice_problem): the Gaussian across the
+        # beam with the 1/e radius r_1e(z) = r_b(z)/√ln 2 (Eq. 4), the channel's thermochemistry of the ONE
+        # model; the wall starts at its melt radius r_m(z) (ChannelProblem derives it)
+        from continuum.solid.hotcore import core_thermo
+        wall = dict(r_1e=lambda z: beam.r_beam(z) / math.sqrt(math.log(2.0)), hot_channel=core_thermo(mat, model))
+    else:
+        wall = dict(r_wall=beam.r_beam)
+    args = dict(material=model, piston=piston, xi=beam.xi_axis, **wall,
                 z_max=float(sec.depth), r_out=float(sec.outer_radius), gas_column=True,
                 erosion=bool(sec.erosion), t_end=float(sec.t_end),
                 artificial_viscosity=bool(eff.get("viscosity", True)))
@@ -250,9 +263,15 @@ VALIDITY = ["the crater's ejecta leave the mesh as eroded cells (failed, leaving
             "connected to the vacuum through failed cells, inverting or thinned to a sheet); no rezoning of the wall "
             "cells unless [channel] rezone (the ALE rezone of the wall layer, first-order remap; at ξ2 the run then stops at "
             "4.55 ns below the crater's floor, during the expansion; with [channel] shear_viscosity = \"tensor\" at 10.03 ns, "
-            "not robust: docs/CHANNEL.md); no slow stage and no Gaussian deposition (r_final is the radius at t_end, not the "
+            "not robust: docs/CHANNEL.md); no slow stage (r_final is the radius at t_end, not the "
             "frozen channel's); the gas column does not follow the wall's axial displacement; a roller below the "
             "modelled depth (the depth slice's plane strain)"]
+HOT_VALIDITY = ("the slice's end-state hot channel (effects.deposition_profile): the wall starts at the melt radius "
+                "r_m(z), each segment carries the channel's condensed, crushable stop, the gas column the vapour's "
+                "E_drive in the area open to it (A − A_off), the tail heats the crystal at t = 0; the crack band of the "
+                "slice's spall cracks is not in the channel's general 3×3 path (local criterion)")
+TOPHAT_VALIDITY = ("no Gaussian deposition (effects.deposition_profile = false): the top-hat gas in the beam radius "
+                   "with the liquid stop of the old piston contract, no tail heating")
 
 
 @stage(produces=("channel",), needs=("md_handoff?", "radius_vs_depth?"), sections=_SECTIONS)
@@ -286,7 +305,10 @@ def channel(ctx: StageContext) -> dict:
         xi0 = beam.xi0 / KJCM3
         slice_rows = [r for r in ((ctx.inputs.get("radius_vs_depth") or {}).get("rows") or [])
                       if abs(r.get("xi0_kJcm3", -1) - xi0) < 1e-6 * xi0]
-        validity = list(VALIDITY)
+        hot = bool(scene.effects.deposition_profile)
+        validity = list(VALIDITY) + [HOT_VALIDITY if hot else TOPHAT_VALIDITY]
+        if scene.effects.slow_stage:
+            validity.append("effects.slow_stage is the slice's: the channel has no slow stage (mechanical stage only)")
         out = {"xi0_kJcm3": xi0, "depth_um": float(scene.channel.depth) * 1e6, "t_end_ns": float(res.t[-1] * 1e9),
                "cells": int(res.info["n_cells"]), "ranks": 1, "steps": int(res.info["n_steps"]),
                "wall_time_s": float(res.info["wall_time_s"]),
@@ -304,6 +326,9 @@ def channel(ctx: StageContext) -> dict:
                "shear_viscosity_heat_J": float(res.info.get("shear_viscosity_J", 0.0)),
                "remap_energy_J": float(E["remap"][-1]),
                "preset": scene.channel.preset or scene.resolution.preset,
+               "piston_contract": pist.get("contract"), "piston_kind": pist.get("kind"),
+               **({"hot_channel_surface": pist["hot_channel_surface"], "hot_channel_bottom": pist["hot_channel_bottom"]}
+                  if "hot_channel_surface" in pist else {}),
                **profile_numbers(res), "paper_beam": paper, "validity": validity}
         if paper:
             out["paper_near_surface"] = paper_near_surface()
