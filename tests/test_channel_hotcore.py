@@ -216,3 +216,34 @@ def test_strip_reproduces_slice_390um_hot_channel_through_the_maximum():
     assert np.max(np.abs(rc - sl.r_wall)) / sl.r_max < 0.01
     assert sl.t_rmax < 13e-9 and sl.r_wall[-1] < 0.99 * sl.r_max     # the recollapse has begun
     assert ch.energy["balance_error"] < 0.01
+
+
+# ---------------------------------------------------------------- the stage's wiring
+@pytest.mark.parametrize("profile", [True, False])
+def test_stage_builds_the_hot_channel_with_the_deposition_profile(profile):
+    """`[effects] deposition_profile` (the slice's switch, on by default) selects the contract: on, the
+    problem carries the material's CoreThermo and r_1e(z) = r_b(z)/√ln 2 and its wall is r_m(z); off,
+    the wall is the beam radius r_b(z) and the old top-hat law. The run records which one it used."""
+    from coupling.scene import resolve
+    from coupling.stages.channel import _beam, channel_problem, channel_settings
+    from coupling.stages.slice import _piston
+    from continuum.solid.channel import MeltRadius
+    sc = resolve({"run": {"outputs": ["channel"]},
+                  "beam": {"pulse_energies": ["81 uJ"], "spot_fwhm": "0.41 um", "photon_energy": "9 keV", "m2": 3.0,
+                           "attenuation_length": "475 um"},
+                  "material": {"name": "LiF"}, "effects": {"deposition_profile": profile},
+                  "channel": {"depth": "1 um", "outer_radius": "4 um", "t_end": "0.02 ns", "preset": "fast",
+                              "field_times": [], "n_history": 10, "rezone": False}})
+    mat = load_material("LiF")
+    beam = _beam(sc, mat)
+    pb = channel_problem(sc, beam, mat, _piston(sc, mat, None))
+    if profile:
+        assert isinstance(pb.r_wall, MeltRadius) and pb.hot_channel is not None
+        assert pb.r_1e(21e-6) * math.sqrt(math.log(2.0)) == pytest.approx(float(beam.r_beam(21e-6)), rel=1e-14)
+        assert pb.r_wall(0.0) > 2.5 * float(beam.r_beam(0.0))            # r_m ≈ 0.55 µm against r_b 0.205 µm
+    else:
+        assert pb.r_wall == beam.r_beam and pb.hot_channel is None
+    res = run_channel(pb, channel_settings(sc))
+    want = "hot channel (deposition profile)" if profile else "top-hat gas in the beam radius"
+    assert res.info["piston"]["contract"] == want
+    assert ("hot_channel_surface" in res.info["piston"]) == profile
