@@ -19,7 +19,10 @@ def _mini(tmp_path, **channel):
     return resolve({"run": {"outputs": ["channel"]},
                     "beam": {"pulse_energies": ["81 uJ"], "spot_fwhm": "0.41 um", "photon_energy": "9 keV",
                              "m2": 3.0, "attenuation_length": "475 um"},
-                    "material": {"name": "LiF"}, "channel": sec})
+                    "material": {"name": "LiF"}, "channel": sec,
+                    # the miniature's numbers were measured on the top-hat piston contract; on the hot
+                    # channel (the default) its rezone starts only at 1.2 ns (docs/CHANNEL.md)
+                    "effects": {"deposition_profile": False}})
 
 
 def test_crater_lumped_mass_shares_sum_to_the_assembled_mass():
