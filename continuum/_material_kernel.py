@@ -268,14 +268,18 @@ def point(lam2_0, lam2_1, lam2_2, a_old, Ji, J_old, ev_old, p_old, q, dmg, prm, 
 
 
 @njit(cache=True)
-def point_update(lam2, a_old, J, J_old, ev_old, p_old, q, damaged_in, melted_ever_in, prm, eta_tab,
+def point_update(lam2, a_old, eo, J, J_old, ev_old, p_old, q, damaged_in, melted_ever_in, prm, eta_tab,
                  es_tab, strength, damage, melting,
                  edev, dgam, ev_out, p_out, sig, Y_out, T_out, frac_out, melted_out, dmg_out, W_out):
+    """``point`` over all points; ``eo`` (n, 3) the old dev elastic strain projected on the trial's
+    principal directions (``trial_spectral``), so that a rate-dependent strength takes the trapezoidal
+    dissipation as on the diagonal path."""
     for i in range(J.size):
         (edev[i, 0], edev[i, 1], edev[i, 2], dgam[i], ev_out[i], p_out[i], sig[i, 0], sig[i, 1],
          sig[i, 2], Y_out[i], T_out[i], frac_out[i], melted_out[i], dmg_out[i], W_out[i]) = point(
             lam2[i, 0], lam2[i, 1], lam2[i, 2], a_old[i], J[i], J_old[i], ev_old[i], p_old[i], q[i],
-            damaged_in[i], prm, eta_tab, es_tab, strength, damage, melting, ever=melted_ever_in[i])
+            damaged_in[i], prm, eta_tab, es_tab, strength, damage, melting, eo[i, 0], eo[i, 1], eo[i, 2], True,
+            ever=melted_ever_in[i])
 
 
 @njit(cache=True, inline="always")
@@ -439,11 +443,17 @@ def _inv3(M, out):
 
 @njit(cache=True)
 def trial_spectral(F_new, F_old, be_old):
-    """Principal values λ_A² and vectors of b_e^tr = f b_e fᵀ, f = F_new F_old⁻¹ (all points)."""
+    """Principal values λ_A² and vectors of b_e^tr = f b_e fᵀ, f = F_new F_old⁻¹ (all points), the old
+    elastic shear strain a_old = |dev ½ ln b_e,n| and its projections on the trial's principal
+    directions n_A, eo_A = n_Aᵀ (dev ½ ln b_e,n) n_A (for the trapezoidal dissipation of ``point``:
+    with ε^tr diagonal in n_A, τ_n : ε^tr = 2G Σ_A eo_A ε^tr_A exactly, and the |ε_n|² terms of the
+    stress work and of the stored shear energy cancel, so only the projections enter)."""
     n = F_new.shape[0]
     lam2 = np.empty((n, 3))
     N = np.empty((n, 3, 3))
     a_old = np.empty(n)
+    eo = np.zeros((n, 3))
+    lo = np.empty(3)
     Fi = np.empty((3, 3))
     Bo = np.empty((3, 3))
     wo = np.empty(3)
@@ -476,9 +486,15 @@ def trial_spectral(F_new, F_old, be_old):
             for b in range(3):
                 Bo[a, b] = be_old[i, a, b]
         _jacobi_eig3(Bo, wo, Vo)
-        a_old[i] = _dev_norm(0.5 * np.log(max(wo[0], 1e-300)), 0.5 * np.log(max(wo[1], 1e-300)),
-                             0.5 * np.log(max(wo[2], 1e-300)))
-    return lam2, N, a_old
+        for b in range(3):
+            lo[b] = 0.5 * np.log(max(wo[b], 1e-300))
+        a_old[i] = _dev_norm(lo[0], lo[1], lo[2])
+        mo = (lo[0] + lo[1] + lo[2]) / 3.0
+        for a in range(3):
+            for b in range(3):
+                c = V[0, a] * Vo[0, b] + V[1, a] * Vo[1, b] + V[2, a] * Vo[2, b]
+                eo[i, a] += c * c * (lo[b] - mo)
+    return lam2, N, a_old, eo
 
 
 @njit(cache=True)
@@ -486,7 +502,7 @@ def general_update(F_new, F_old, be_old, J_old, ev_old, p_old, q, damage_old, ep
                    melted_ever_old, prm, eta_tab, es_tab, strength, damage, melting):
     """Whole update for general 3x3 F (spectral return map); same outputs as ``diag_update``."""
     n = F_new.shape[0]
-    lam2, N, a_old = trial_spectral(F_new, F_old, be_old)
+    lam2, N, a_old, eo = trial_spectral(F_new, F_old, be_old)
     J = np.empty(n)
     dmg_in = np.empty(n, np.bool_)
     for i in range(n):
@@ -507,7 +523,7 @@ def general_update(F_new, F_old, be_old, J_old, ev_old, p_old, q, damage_old, ep
     dmg = np.empty(n)
     W = np.empty(n)
     Jsafe = np.maximum(J, 1e-300)  # the caller rejects J <= 0 after the call
-    point_update(lam2, a_old, Jsafe, J_old, ev_old, p_old, q, dmg_in, melted_ever_old, prm, eta_tab, es_tab,
+    point_update(lam2, a_old, eo, Jsafe, J_old, ev_old, p_old, q, dmg_in, melted_ever_old, prm, eta_tab, es_tab,
                  strength, damage, melting, edev, dgam, ev, p, sig, Y, T, frac, melted, dmg, W)
     be = np.empty((n, 3, 3))
     sigma = np.empty((n, 3, 3))

@@ -48,9 +48,11 @@ step (melting, cracking, softening, a viscous overstress relaxing) it also turns
 shear energy into heat (|τ_{n+1}| Δγ alone loses it: 19 % of the piston work with η = 200 Pa s).
 With the rate-dependent strength (η > 0) the stress changes strongly within a step and the backward-Euler
 form leaves a first-order gap to the trapezoidal stress work the solver books (1.2 % of the piston
-work at the standard resolution, η = 100 Pa s); where the principal frame is fixed (diagonal F and b_e,
-the depth slice) the dissipation is then D = ½(τ_n + τ_{n+1})·Δε − ΔW_s (τ = 2G dev ε_e, Δε = dev ε^tr −
-dev ε_e,n), which closes the energy with that work, floored at 0.
+work at the standard resolution, η = 100 Pa s); the dissipation is then D = ½(τ_n + τ_{n+1})·Δε − ΔW_s
+(τ = 2G dev ε_e, Δε = dev ε^tr − dev ε_e,n), which closes the energy with that work, floored at 0. On
+the diagonal path (the depth slice) the principal frame is fixed; on the general 3×3 path (the (r, z)
+channel) the old strain enters through its projections on the trial's principal directions, which is
+exact since ε^tr is diagonal there and the |ε_n|² terms cancel (``_material_kernel.trial_spectral``).
 q is the artificial viscous pressure that the solver adds (−q I) to the stress; its work
 heats the material here, it is *not* included in the returned stress.
 

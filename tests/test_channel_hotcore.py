@@ -192,9 +192,9 @@ def test_strip_reproduces_slice_390um_hot_channel_first_3ns():
 
     * the intact crystal rate independent (η = 0): the strip follows the slice to 1e-3 of r_max
       (measured 1.0e-4) and both close the energy balance to 1 % (measured 0.19 % / 0.18 %);
-    * the shipped Bingham η = 100 Pa s: to 1 % (measured 0.52 %: the constitutive model's general 3×3
-      path dissipates by backward Euler where the slice's diagonal path is trapezoidal; its energy
-      balance leaves 1.1 % of the piston work, the slice's 0.30 %; docs/CHANNEL.md)."""
+    * the shipped Bingham η = 100 Pa s: to 1 % (measured 0.48 %; not isolated, docs/CHANNEL.md) and the
+      energy balance within 1 % (measured 0.23 %, the slice's 0.30 %; 1.10 % while the general 3×3
+      path dissipated by backward Euler where the diagonal path is trapezoidal)."""
     sl, ch = _pair(3e-9, viscosity=False)
     rc = np.interp(sl.t, ch.t, ch.r_wall[:, 0])
     assert np.max(np.abs(rc - sl.r_wall)) / sl.r_max < 1e-3
@@ -205,6 +205,7 @@ def test_strip_reproduces_slice_390um_hot_channel_first_3ns():
     rc = np.interp(sl.t, ch.t, ch.r_wall[:, 0])
     assert np.max(np.abs(rc - sl.r_wall)) / sl.r_max < 0.01
     assert ch.energy["mechanical_error"] < 0.01
+    assert ch.energy["balance_error"] < 0.006
 
 
 @pytest.mark.slow

@@ -104,6 +104,29 @@ def test_diagonal_fast_path_equals_eigen_path():
     assert np.allclose(a["e"], b["e"], rtol=1e-10)
 
 
+def test_general_path_takes_the_diagonal_path_s_trapezoidal_dissipation_with_a_viscous_strength():
+    """With the Bingham viscosity (η = 100 Pa s, the shipped value) the general 3×3 path in a frame
+    rotated against the principal axes gives the diagonal path's stress AND energy: both take the
+    trapezoidal dissipation D = ½(τ_n + τ_{n+1})·Δε − ΔW_s (the general path through the old strain's
+    projections on the trial's principal directions). With the backward-Euler form the general path
+    left the energy 1e-3 relative apart (the (r, z) channel's 1.1 % energy balance)."""
+    mat = MaterialModel(lif_model_data(viscosity=100.0))
+    Q = Rotation.from_euler("zx", (0.4, 0.7)).as_matrix()
+    a, b = mat.init_state(3), mat.init_state(3)
+    dt = 2e-12
+    for k in range(1, 40):
+        d = np.array([[1 - 0.004 * k, 1 + 0.006 * k, 1.0], [1 + 0.003 * k, 1.0 - 0.001 * k, 1.0],
+                      [1 - 0.008 * k, 1 + 0.01 * k, 1.0]])
+        F = np.zeros((3, 3, 3))
+        F[:, [0, 1, 2], [0, 1, 2]] = d
+        sa = mat.update(a, F, dt)
+        sb = mat.update(b, Q @ F @ Q.T, dt)
+    assert np.max(a["eps_p"]) > 0.05                               # plastic, with the overstress
+    assert np.max(np.abs(Q.T @ sb @ Q - sa)) < 1e-8 * np.max(np.abs(sa))
+    assert np.allclose(a["e"], b["e"], rtol=1e-9)
+    assert np.allclose(a["T"], b["T"], rtol=1e-9)
+
+
 def test_thermal_softening_and_melt_remove_strength():
     mat = MaterialModel(DATA)
     T0, Tm0 = DATA["reference"]["T0"], DATA["thermal"]["Tm"]
