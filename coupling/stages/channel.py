@@ -285,7 +285,9 @@ VALIDITY = ["the crater's ejecta leave the mesh as eroded cells (failed, leaving
             "cells unless [channel] rezone (the ALE rezone of the wall layer, first-order remap; at ξ2 the run then stops at "
             "4.55 ns below the crater's floor, during the expansion; with [channel] shear_viscosity = \"tensor\" at 10.03 ns, "
             "not robust: docs/CHANNEL.md); no slow stage (r_final is the radius at t_end, not the "
-            "frozen channel's); the gas column does not follow the wall's axial displacement; a roller below the "
+            "frozen channel's); the final wall is the remaining matter's inner boundary with the ejecta still in "
+            "flight taken out (failed cells leaving faster than the detachment speed, connected to the vacuum; "
+            "Crater.end_state); the gas column does not follow the wall's axial displacement; a roller below the "
             "modelled depth (the depth slice's plane strain)"]
 HOT_VALIDITY = ("the slice's end-state hot channel (effects.deposition_profile): the wall starts at the melt radius "
                 "r_m(z), each segment carries the channel's condensed, crushable stop, the gas column the vapour's "
