@@ -269,3 +269,69 @@ def test_crater_boundary_runs_slide_on_their_polyline_and_conserve():
 def _seg_dist(p, a, b):
     t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
     return float(np.linalg.norm(p - (a + t * (b - a))))
+
+
+def _density_inconsistency(rz, X_old, x_old, X_new, x_new, alive_g, cells):
+    """Per new cell (grid indices ``cells``) whose current quadrilateral the old current cells cover:
+    its density from the remap (ρ0 × reference moment / current moment) over the volume mean of the
+    old cells' densities on its current quadrilateral (what a volume-consistent remap gives), − 1."""
+    from continuum.solid.channel_rezone import WINDOW, overlaps, quad_moment
+    ak, aj = cells
+    gk, gj = np.nonzero(alive_g)
+    rho_o = np.zeros(alive_g.size)
+    rho_o[gk * rz.n_cols + gj] = quad_moment(X_old, rz.node, gk, gj) / quad_moment(x_old, rz.node, gk, gj)
+    nmax = len(ak) * (2 * WINDOW + 1) ** 2
+    o_n, o_o, o_m, ms = np.empty(nmax, np.int64), np.empty(nmax, np.int64), np.empty(nmax), np.empty(len(ak))
+    cnt = overlaps(x_old, x_new, rz.node, alive_g.astype(np.uint8), ak, aj, o_n, o_o, o_m, ms)
+    own = quad_moment(x_new, rz.node, ak, aj)
+    cov = np.abs(ms - own) <= 1e-9 * own
+    rho_exp = np.bincount(o_n[:cnt], o_m[:cnt] * rho_o[o_o[:cnt]], minlength=len(ak)) / ms
+    rho_new = quad_moment(X_new, rz.node, ak, aj) / own
+    return (rho_new / rho_exp - 1.0)[cov]
+
+
+@pytest.mark.parametrize("consistent", [False, True])
+def test_consistent_reference_keeps_the_density_of_a_layered_shear(consistent):
+    """A wall layer whose rows are sheared alternately (the molten wall's zigzag: F jumps from row to
+    row) and hoop-expanded. The reference remap with the new reference nodes at the preimages of the
+    targets gives the new cells densities that differ from the volume mean of the old ones on their
+    current quadrilaterals by percents (the new straight reference edges are not the preimages of the
+    straight current edges across the jumps of F); with the mass-consistent reference nodes
+    (``WallRezone.consistent``) they agree to 1e-9 — and mass, axial momentum, IE + KE, ∫ε_p stay
+    conserved to round-off either way."""
+    mat, ops, el, rz, X, fix_z = _setup(1e-6, 8e-6, 4e-6, 0.33e-6)
+    rz.consistent = consistent
+    rho0 = mat.rho0
+    r = np.sqrt(X[:, 0] ** 2 + 3e-12)
+    rowZ = rz.levels                                           # node-row depths: shear alternating row by row
+    i_row = np.searchsorted(rowZ, X[:, 1] - 1e-12)
+    amp = 0.12e-6 * np.exp(-(X[:, 0] - 1e-6) / 0.6e-6)
+    u = np.stack([r - X[:, 0] + amp * (i_row % 2), np.zeros(len(X))], axis=1)
+    v = 100.0 * np.stack([np.sin(X[:, 0] * 1e6), np.cos(X[:, 1] * 1e6) + 0.3], axis=1)
+    v[fix_z, 1] = 0.0
+    assert el.kinematics(u) > 0
+    n_q = len(ops.W)
+    rng = np.random.default_rng(7)
+    state = mat.init_state(n_q)
+    state["e"] = 1e6 * rng.random(n_q)
+    state["eps_p"] = rng.random(n_q)
+    state["F"] = el.F.copy()
+    M = ops.M.copy()
+    alive = np.ones(ops.n_cells, bool)
+    before = _totals(ops, state, M, v, rho0)
+    X_old, x_old = X.copy(), X + u
+    res = rz.apply(ops, u, v, M, state, mat, alive, fix_z=fix_z)
+    assert res is not None and len(res["moved"]) > 20
+    cells = (rz.row[res["cells"]], rz.col[res["cells"]])
+    err = _density_inconsistency(rz, X_old, x_old, ops.X, ops.X + res["u"], alive[rz.cell], cells)
+    assert len(err) > 20
+    if consistent:
+        assert rz.consistency is not None and not rz.consistency.get("refused")
+        assert np.max(np.abs(err)) < 1e-9
+    else:
+        assert np.max(np.abs(err)) > 5e-3                      # the remap's density error on a layered shear
+    after = _totals(ops, state, res["M"], res["v"], rho0)
+    assert abs(after["mass"] - before["mass"]) < 1e-13 * before["mass"]
+    assert abs(after["pz"] - before["pz"]) < 1e-13 * before["mass"] * 100.0
+    assert abs(after["IE"] + after["KE"] - before["IE"] - before["KE"]) < 1e-13 * before["IE"]
+    assert abs(after["eps_p"] - before["eps_p"]) < 1e-12 * before["eps_p"]

@@ -221,6 +221,8 @@ class ChannelSettings(SolverSettings):
     rezone_slide_wall: bool = True       # the wall nodes below the crater slide along the wall in a rezone
     rezone_slide_crater: bool = False    # the crater boundary's nodes inside its straight runs slide along them
     rezone_until: float = math.inf       # no rezone after this time (s): a diagnostic (docs/CHANNEL.md)
+    rezone_consistent: bool = False      # the remap's new reference nodes corrected to the overlap densities
+                                         # (channel_rezone._consistent_reference; measured, docs/CHANNEL.md)
     rezone_every: int = 10               # ... or its thinnest cell below rezone_ratio of its size after the last
                                          # rezone; checked every this many steps
     shear_viscosity: str = "off"         # the shear part of the artificial viscosity in fluid (molten or cracked)
@@ -1287,6 +1289,7 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         rw0 = float(pb.r_wall(0.0)) if callable(pb.r_wall) else float(pb.r_wall)
         rz = crz.WallRezone(X, ops.cells, st.rezone_layer * rw0, fix_r, fix_z, slide_wall=st.rezone_slide_wall,
                              slide_crater=st.rezone_slide_crater)
+        rz.consistent = bool(st.rezone_consistent)
         # not before the first wave has crossed the layer (its distortion is the shock's compression,
         # which a rezone would only smear: measured, a rezone at 0.01 ns turned 13 % of KE into heat)
         rz_start = rz.D / c_L
@@ -1348,7 +1351,9 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         h_c = el.size(u)
         q1c, th1c = rezone_measure()
         rz.q_last_c, rz.thin_last_c = q1c, th1c
-        rz_log.append((float(t), len(res["moved"]), q0, float(q1c.min()), float(res["dKE"]), res["KE0"]))
+        cons = rz.consistency or {}
+        rz_log.append((float(t), len(res["moved"]), q0, float(q1c.min()), float(res["dKE"]), res["KE0"],
+                       float(cons.get("before", 0.0)), float(cons.get("after", 0.0))))
 
     u_new_dbg = [u]
     edge_on = False
@@ -1505,7 +1510,11 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
             "geometry": "sphere" if sphere else "channel",
             "shear_viscosity_J": E_shear, "shear_viscosity_limited": n_shear_limited[0],
             "rezone": ({"n_rezone": sum(1 for r in rz_log if r[1] > 0), "layer_m": rz.D,
-                        "events": rz_log[-200:], "remap_J": E_remap} if rz is not None else None),
+                        "events": rz_log[-200:], "remap_J": E_remap,
+                        # the remap's density inconsistency max |ρ_n/ρ_exp − 1| (before, after the correction)
+                        "density_inconsistency_max": [max((r[6] for r in rz_log if r[1] > 0), default=0.0),
+                                                      max((r[7] for r in rz_log if r[1] > 0), default=0.0)]}
+                       if rz is not None else None),
             "validity": [("the wall layer is rezoned (ALE, first-order conservative remap of the cell fields: "
                           "continuum.solid.channel_rezone); the wall nodes below the crater slide along the wall"
                           + ("" if st.rezone_slide_wall else " (off: they stay Lagrangian)")

@@ -72,6 +72,20 @@ in proportion to their kinetic energy (the usual ALE correction; the slice's rul
 A first-order (cell-average) remap: every rezone diffuses the remapped cells' fields over their
 overlaps, and their intra-cell (Gauss-point) variation is replaced by the cell mean.
 
+**The density the remap gives** (measured every rezone, ``WallRezone.consistency``; corrected with
+``consistent``, ``ChannelSettings.rezone_consistent``, default off). The new reference quadrilateral
+has straight edges between the preimages X_new of its corners; the preimage of the new *current*
+quadrilateral's straight edges is not straight where F jumps between old cells, so a new cell's
+remapped mass ρ0 ∫_{Q_n} R dA differs from the mass its current quadrilateral q_n overlaps,
+Σ_o ρ_o ∫_{q_n ∩ q_o} r dA (ρ_o = ρ0 V_o / v_o, the old cell's mean density): its density
+ρ0 V_n / v_n is off by a relative amount ∼ (the jump of F) × (the node's move). With ``consistent``
+the new reference positions of the interior moved nodes are corrected (Gauss–Newton, least change,
+steps halved to keep every reference cell positive and no worse than min(its corner sine, QMIN)) until
+every covered new cell has the overlap density to 1e-10; the sliding boundary nodes keep their
+preimages, so the reference domain, and the exact conservation of the remap below, are unchanged (the
+fields are then remapped by the reference overlaps of the corrected cells). Cells on a sliding
+boundary (the chord leaves the old polyline: not covered) keep the reference remap's density.
+
 A sliding node's reference point and velocity are the old ones linear along the boundary edge its
 target lies on (no search: a folded neighbour cell could capture a target on the boundary — it
 once moved a wall node 60 nm off the reference wall).
@@ -321,6 +335,13 @@ STEP = 0.3           # a node moves at most this fraction of its shortest curren
 QMIN = 0.05          # a remapped cell's smallest admissible corner sine (unless it was worse before)
 
 
+def quad_moment(x, node, ak, aj):
+    """∫ R dA of the straight-edged quadrilaterals of grid cells (ak, aj) at the nodes x (Green's theorem)."""
+    P = np.stack([x[node[ak, aj]], x[node[ak, aj + 1]], x[node[ak + 1, aj + 1]], x[node[ak + 1, aj]]], axis=1)
+    Pn = np.roll(P, -1, axis=1)
+    return np.sum((P[..., 0] + Pn[..., 0]) * (P[..., 0] * Pn[..., 1] - Pn[..., 0] * P[..., 1]), axis=1) / 6.0
+
+
 def gauss_det(x, node, ak, aj):
     """det ∂x/∂(s, t) of the bilinear cells (ak, aj) at their 2×2 Gauss points (n, 4)."""
     p00, p01 = x[node[ak, aj]], x[node[ak, aj + 1]]
@@ -375,6 +396,8 @@ class WallRezone:
         self.slide_wall = bool(slide_wall)
         self.slide_crater = bool(slide_crater)
         self.crater_dir = np.zeros((self.n_rows + 1, self.n_cols + 1), np.int8)   # 1 vertical, 2 horizontal run
+        self.consistent = False          # the mass-consistent reference nodes (_consistent_reference)
+        self.consistency = None
         self.q_last_c = None             # per grid cell, after the last rezone (the trigger's reference)
         self.thin_last_c = None
 
@@ -593,6 +616,97 @@ class WallRezone:
         moved = interior | slide
         return xt, moved
 
+    # ---- the mass-consistent reference nodes
+    def _consistent_reference(self, X, xo, Xn, xn, A8, A, ak, aj, ids_int, correct=True, tol=1e-10, iters=8):
+        """The new reference positions of the interior moved nodes ``ids_int`` corrected so that every
+        new cell (ak, aj) whose current quadrilateral the old current cells cover holds the mass its
+        current quadrilateral overlaps: ρ0 ∫_{Q_n} R dA = Σ_o ρ_o ∫_{q_n ∩ q_o} r dA, with ρ_o = ρ0 V_o / v_o
+        the old cell's mean density (module docstring). Gauss–Newton, least change of the nodes
+        (δ = −Jᵀ (J Jᵀ)⁻¹ r), each step halved until every affected reference cell stays positive at its
+        Gauss points and no worse than min(its corner sine, QMIN); refused unless solved to 1e-7. Returns
+        (Xn corrected, or None: not asked (``correct`` False), not possible or not solved; and a dict
+        with the density inconsistency max |ρ_n / ρ_exp − 1| of the covered cells before and after)."""
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+        nc = self.n_cols
+        node = self.node
+        gk, gj = np.nonzero(A)
+        rat = np.zeros(A.size)                      # ρ_o / ρ0 = V_o / v_o (reference over current moment)
+        rat[gk * nc + gj] = quad_moment(X, node, gk, gj) / quad_moment(xo, node, gk, gj)
+        nmax = len(ak) * (2 * WINDOW + 1) ** 2
+        o_n, o_o, o_m, msum = np.empty(nmax, np.int64), np.empty(nmax, np.int64), np.empty(nmax), np.empty(len(ak))
+        cnt = overlaps(xo, xn, node, A8, ak, aj, o_n, o_o, o_m, msum)
+        own_c = quad_moment(xn, node, ak, aj)
+        covered = np.abs(msum - own_c) <= 1e-9 * np.abs(own_c)
+        Vt = np.bincount(o_n[:cnt], o_m[:cnt] * rat[o_o[:cnt]], minlength=len(ak))
+        V0 = quad_moment(Xn, node, ak, aj)
+        col = -np.ones(len(X), np.int64)
+        col[ids_int] = np.arange(len(ids_int))
+        corner = np.stack([node[ak, aj], node[ak, aj + 1], node[ak + 1, aj + 1], node[ak + 1, aj]], axis=1)
+        eq = covered & (col[corner] >= 0).any(axis=1)
+        dev = V0[covered] / Vt[covered] - 1.0
+        err0 = float(np.max(np.abs(dev))) if covered.any() else 0.0
+        info = {"before": err0, "rms_before": float(np.sqrt(np.mean(dev ** 2))) if covered.any() else 0.0,
+                "after": err0, "equations": int(eq.sum()), "unknowns": 2 * len(ids_int)}
+        if not correct or not eq.any() or not len(ids_int):
+            return None, info
+        ce, ke, je, Vte = corner[eq], ak[eq], aj[eq], Vt[eq]
+        Xc = Xn.copy()
+        ne = len(ke)
+
+        def resid(Xa):
+            return quad_moment(Xa, node, ke, je) - Vte
+
+        r = resid(Xc)
+        qref0 = np.empty(A.shape)
+        quad_quality(Xn, node, A8, qref0)              # the new reference cells' corner sines before
+        qref = np.empty(A.shape)
+        for _ in range(iters):
+            rmax = float(np.max(np.abs(r) / Vte))
+            if rmax <= tol:
+                break
+            P = Xc[ce]                                              # (ne, 4, 2)
+            x, y = P[..., 0], P[..., 1]
+            xn1, yn1 = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)   # k+1
+            xp, yp = np.roll(x, 1, axis=1), np.roll(y, 1, axis=1)       # k-1
+            ck = x * yn1 - xn1 * y
+            cp = xp * y - x * yp
+            dx = (ck + (x + xn1) * yn1 + cp - (xp + x) * yp) / 6.0
+            dy = (-(x + xn1) * xn1 + (xp + x) * xp) / 6.0
+            cc = col[ce]
+            m = cc >= 0
+            rows = np.repeat(np.arange(ne)[:, None], 4, axis=1)[m]
+            Jm = sp.csr_matrix((np.concatenate([dx[m], dy[m]]),
+                                (np.concatenate([rows, rows]), np.concatenate([2 * cc[m], 2 * cc[m] + 1]))),
+                               shape=(ne, 2 * len(ids_int)))
+            JJ = (Jm @ Jm.T).tocsc()
+            eps = 1e-12 * float(JJ.diagonal().max())
+            lam = spla.spsolve(JJ + eps * sp.identity(ne, format="csc"), r)
+            d = -(Jm.T @ lam)
+            # damped: the largest step of 1, 1/2, 1/4 ... that keeps every affected reference cell positive
+            # at its Gauss points and lowers the worst residual
+            alpha, done = 1.0, False
+            for _ls in range(6):
+                Xt = Xc.copy()
+                Xt[ids_int, 0] += alpha * d[0::2]
+                Xt[ids_int, 1] += alpha * d[1::2]
+                rt = resid(Xt)
+                quad_quality(Xt, node, A8, qref)
+                if (np.all(gauss_det(Xt, node, ak, aj) > 0) and float(np.max(np.abs(rt) / Vte)) < rmax
+                        and np.all(qref[ak, aj] >= np.minimum(qref0[ak, aj], QMIN) - 1e-12)):
+                    Xc, r, done = Xt, rt, True
+                    break
+                alpha *= 0.5
+            if not done:
+                break
+        V1 = quad_moment(Xc, node, ak, aj)
+        info["after"] = float(np.max(np.abs(V1[covered] / Vt[covered] - 1.0)))
+        if not float(np.max(np.abs(r) / Vte)) <= 1e3 * tol:       # not solved: the reference stays
+            info["refused"] = True
+            info["after"] = err0
+            return None, info
+        return Xc, info
+
     # ---- quality
     def quality(self, x, cell_alive, nodes):
         """The smallest corner sine of the live cells that have one of ``nodes`` (a node grid mask)."""
@@ -685,6 +799,11 @@ class WallRezone:
         if not keep.any() or not aff.any():
             return None
         mi, mj, ids, Xn_m, vn_m = mi[keep], mj[keep], ids[keep], Xn_m[keep], vn_m[keep]
+        # the density inconsistency of the reference remap, measured; with ``consistent`` corrected
+        Xc, self.consistency = self._consistent_reference(X, xo, Xn, xn, A8, A, ak, aj, ids[~in_slide[keep]],
+                                                          correct=self.consistent)
+        if Xc is not None:
+            Xn = Xc
         ac = self.cell[ak, aj]
         nmax = len(ak) * (2 * WINDOW + 1) ** 2
         o_n = np.empty(nmax, np.int64)
