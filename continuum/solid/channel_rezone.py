@@ -632,18 +632,20 @@ class WallRezone:
         node = self.node
         gk, gj = np.nonzero(A)
         rat = np.zeros(A.size)                      # ρ_o / ρ0 = V_o / v_o (reference over current moment)
-        rat[gk * nc + gj] = quad_moment(X, node, gk, gj) / quad_moment(xo, node, gk, gj)
+        vc = quad_moment(xo, node, gk, gj)
+        rat[gk * nc + gj] = quad_moment(X, node, gk, gj) / np.where(vc > 0, vc, np.inf)   # (an inverted old cell: 0)
         nmax = len(ak) * (2 * WINDOW + 1) ** 2
         o_n, o_o, o_m, msum = np.empty(nmax, np.int64), np.empty(nmax, np.int64), np.empty(nmax), np.empty(len(ak))
         cnt = overlaps(xo, xn, node, A8, ak, aj, o_n, o_o, o_m, msum)
         own_c = quad_moment(xn, node, ak, aj)
-        covered = np.abs(msum - own_c) <= 1e-9 * np.abs(own_c)
+        covered = (np.abs(msum - own_c) <= 1e-9 * np.abs(own_c)) & (own_c > 0)
         Vt = np.bincount(o_n[:cnt], o_m[:cnt] * rat[o_o[:cnt]], minlength=len(ak))
         V0 = quad_moment(Xn, node, ak, aj)
         col = -np.ones(len(X), np.int64)
         col[ids_int] = np.arange(len(ids_int))
         corner = np.stack([node[ak, aj], node[ak, aj + 1], node[ak + 1, aj + 1], node[ak + 1, aj]], axis=1)
         eq = covered & (col[corner] >= 0).any(axis=1)
+        covered &= Vt > 0
         dev = V0[covered] / Vt[covered] - 1.0
         err0 = float(np.max(np.abs(dev))) if covered.any() else 0.0
         info = {"before": err0, "rms_before": float(np.sqrt(np.mean(dev ** 2))) if covered.any() else 0.0,
