@@ -640,12 +640,12 @@ class WallRezone:
         own_c = quad_moment(xn, node, ak, aj)
         covered = (np.abs(msum - own_c) <= 1e-9 * np.abs(own_c)) & (own_c > 0)
         Vt = np.bincount(o_n[:cnt], o_m[:cnt] * rat[o_o[:cnt]], minlength=len(ak))
+        covered &= Vt > 0
         V0 = quad_moment(Xn, node, ak, aj)
         col = -np.ones(len(X), np.int64)
         col[ids_int] = np.arange(len(ids_int))
         corner = np.stack([node[ak, aj], node[ak, aj + 1], node[ak + 1, aj + 1], node[ak + 1, aj]], axis=1)
         eq = covered & (col[corner] >= 0).any(axis=1)
-        covered &= Vt > 0
         dev = V0[covered] / Vt[covered] - 1.0
         err0 = float(np.max(np.abs(dev))) if covered.any() else 0.0
         info = {"before": err0, "rms_before": float(np.sqrt(np.mean(dev ** 2))) if covered.any() else 0.0,
