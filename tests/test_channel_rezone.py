@@ -32,6 +32,20 @@ def _totals(ops, state, M, v, rho0):
             "damage": float(np.dot(ops.W, state["damage"])), "be": np.einsum("q,qij->ij", ops.W, state["be"])}
 
 
+def _random_state(mat, el, n_q, seed, damage_and_be=False):
+    """A material state with random energy and plastic strain (and damage, elastic strain) at the
+    element's deformation, for the remap's conservation checks."""
+    rng = np.random.default_rng(seed)
+    state = mat.init_state(n_q)
+    state["e"] = 1e6 * rng.random(n_q)
+    state["eps_p"] = rng.random(n_q)
+    if damage_and_be:
+        state["damage"] = (rng.random(n_q) > 0.5).astype(float)
+        state["be"] = state["be"] + 0.01 * rng.random((n_q, 3, 3))
+    state["F"] = el.F.copy()
+    return state
+
+
 def test_remap_conserves_mass_momentum_energy_and_fields():
     """A sheared, hoop-expanded wall layer with a random state: after the rezone the nodes moved, the
     mesh is better, and mass, axial momentum, IE + KE (the kinetic energy lost is the remap heat),
@@ -45,13 +59,7 @@ def test_remap_conserves_mass_momentum_energy_and_fields():
     v[fix_z, 1] = 0.0
     assert el.kinematics(u) > 0
     n_q = len(ops.W)
-    rng = np.random.default_rng(3)
-    state = mat.init_state(n_q)
-    state["e"] = 1e6 * rng.random(n_q)
-    state["eps_p"] = rng.random(n_q)
-    state["damage"] = (rng.random(n_q) > 0.5).astype(float)
-    state["be"] = state["be"] + 0.01 * rng.random((n_q, 3, 3))
-    state["F"] = el.F.copy()
+    state = _random_state(mat, el, n_q, 3, damage_and_be=True)
     M = ops.M.copy()
     alive = np.ones(ops.n_cells, bool)
     before = _totals(ops, state, M, v, rho0)
@@ -311,11 +319,7 @@ def test_consistent_reference_keeps_the_density_of_a_layered_shear(consistent):
     v[fix_z, 1] = 0.0
     assert el.kinematics(u) > 0
     n_q = len(ops.W)
-    rng = np.random.default_rng(7)
-    state = mat.init_state(n_q)
-    state["e"] = 1e6 * rng.random(n_q)
-    state["eps_p"] = rng.random(n_q)
-    state["F"] = el.F.copy()
+    state = _random_state(mat, el, n_q, 7)
     M = ops.M.copy()
     alive = np.ones(ops.n_cells, bool)
     before = _totals(ops, state, M, v, rho0)
