@@ -201,6 +201,8 @@ def final_wall(res) -> tuple[np.ndarray, np.ndarray]:
     cand[~np.isfinite(cand[:, :, 0])] = np.inf
     pick = np.argmin(cand[:, :, 0], axis=1)
     x = cand[np.arange(n + 1), pick]
+    gone = ~np.isfinite(x[:, 0])                          # both rows wholly in flight: the live wall node
+    x[gone] = res.x_wall[-1][gone]
     return x[:, 1], x[:, 0]
 
 
