@@ -107,6 +107,10 @@ class Beam:
         """1/e radius of ξ(r, 0): d / (2 √ln2)."""
         return self.fwhm / (2.0 * math.sqrt(math.log(2.0)))
 
+    def r_1e_at(self, z):
+        """1/e radius of ξ(r, z) across the beam (Eq. 4's Gaussian of width 2 r_beam(z)): r_beam(z)/√ln2."""
+        return self.r_beam(z) / math.sqrt(math.log(2.0))
+
     @property
     def paper_r_1e(self) -> float:
         """The number the paper prints as r_1/e (0.296 µm for d = 0.41 µm): d / (2 ln 2)."""

@@ -122,7 +122,7 @@ def channel_problem(scene, beam, mat: dict, piston, **kw):
         # beam with the 1/e radius r_1e(z) = r_b(z)/√ln 2 (Eq. 4), the channel's thermochemistry of the ONE
         # model; the wall starts at its melt radius r_m(z) (ChannelProblem derives it)
         from continuum.solid.hotcore import core_thermo
-        wall = dict(r_1e=lambda z: beam.r_beam(z) / math.sqrt(math.log(2.0)), hot_channel=core_thermo(mat, model))
+        wall = dict(r_1e=beam.r_1e_at, hot_channel=core_thermo(mat, model))
     else:
         wall = dict(r_wall=beam.r_beam)
     args = dict(material=model, piston=piston, xi=beam.xi_axis, **wall,

@@ -305,7 +305,7 @@ def slice_problem(beam, z: float, material: dict, piston, effects: dict | None =
     r_b = float(beam.r_beam(z))
     return SliceProblem(material=model, piston=piston, depth=z, r_wall0=r_b, xi=float(beam.xi_axis(z)),
                         artificial_viscosity=bool(eff.get("viscosity", True)),
-                        r_1e=r_b / math.sqrt(math.log(2.0)) if profile else None,
+                        r_1e=float(beam.r_1e_at(z)) if profile else None,
                         hot_channel=core_thermo(material, model) if (profile or use_slow) else None,
                         slow=slow if use_slow else None, **kw)
 
