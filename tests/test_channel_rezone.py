@@ -207,7 +207,7 @@ def test_crater_boundary_runs_slide_on_their_polyline_and_conserve():
     on the old current boundary polyline and on its straight reference edge to round-off, the corners
     stay — and the remap conserves the live mass (the dynamics' masses are the live cells' lumped
     shares again after it, the eroded cells' shares kept out), the axial momentum and IE + KE."""
-    from continuum.solid.channel_rezone import WallRezone, _cell_shares
+    from continuum.solid.channel_rezone import WallRezone
     mat, ops, el, _, X, fix_z = _setup(1e-6, 8e-6, 4e-6, 0.33e-6)
     rho0 = mat.rho0
     rz = WallRezone(X, ops.cells, 3.0 * 1e-6, np.zeros(len(X), bool), fix_z, slide_crater=True)
@@ -225,7 +225,7 @@ def test_crater_boundary_runs_slide_on_their_polyline_and_conserve():
     live_cells = np.flatnonzero(alive)
 
     def live_mass():
-        return np.bincount(ops.cells[live_cells].ravel(), _cell_shares(ops, rho0, live_cells).ravel(),
+        return np.bincount(ops.cells[live_cells].ravel(), ops.mass_shares(rho0, live_cells).ravel(),
                            minlength=len(X))
     M = live_mass()
     np.testing.assert_allclose(M.sum(), rho0 * ops.W.reshape(ops.n_cells, -1)[alive].sum(), rtol=1e-12)

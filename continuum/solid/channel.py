@@ -437,6 +437,20 @@ class MeridianOperators:
         self.cell_R = self.X[self.cells, 0].mean(axis=1)            # for messages
         self.cell_Z = self.X[self.cells, 1].mean(axis=1)
 
+    def mass_shares(self, rho0: float, cells_sel=None) -> np.ndarray:
+        """(n_sel, 4) the lumped mass shares ∫ ρ0 φ_a 2π R dA of the selected cells' nodes (all cells
+        when None), from the assembled operators: NH[(c, k), a] = 2π w_k φ_a(x_k) (2×2 Gauss, exact for
+        these integrands) and W = 2π R w_k, so R_k = W / Σ_a NH[(c, k), a] (Σ_a φ_a = 1)."""
+        sel = np.arange(len(self.cells)) if cells_sel is None else np.asarray(cells_sel)
+        npt = self.n_pt
+        NH = self.NH.tocsr()
+        pts = sel[:, None] * npt + np.arange(npt)[None, :]                    # (n_sel, n_pt) rows
+        R_pt = self.W[pts] / np.asarray(NH[pts.ravel()].sum(axis=1)).reshape(pts.shape)
+        cn = self.cells[sel]
+        phi_w = np.asarray(NH[np.repeat(pts[:, :, None], 4, axis=2).ravel(),
+                              np.repeat(cn[:, None, :], npt, axis=1).ravel()]).reshape(len(sel), npt, 4)
+        return rho0 * np.einsum("cka,ck->ca", phi_w, R_pt)
+
     def move_reference(self, X_new):
         """Put the reference nodes at X_new (n_node, 2), in place (``self.X`` keeps its identity),
         and re-assemble (one rank: the channel's rezone is serial)."""
@@ -727,14 +741,16 @@ class ColumnPistons:
         self.t_unloaded = None                       # the column says when (no delay law)
         self._liq = np.zeros(len(laws))
 
-    def gas_area(self, r_seg):
-        """The cells' area open to the vapour, max(π r² − A_off, floor)."""
-        return np.maximum(math.pi * r_seg * r_seg - self.A_off, self.A_floor)
+    def gas_area(self, r, faces=False):
+        """The area open to the vapour, max(π r² − A_off, floor), of the cells (radii r of the
+        segments) or of the faces (radii of the wall nodes)."""
+        A_off, floor = (self.A_off_f, self.A_floor_f) if faces else (self.A_off, self.A_floor)
+        return np.maximum(math.pi * r * r - A_off, floor)
 
     def pressure(self, t, r_seg, out, r_face=None):
         from continuum.solid.channel_kernel import column_pressure
         A = self.gas_area(r_seg)
-        Af = np.maximum(math.pi * r_face * r_face - self.A_off_f, self.A_floor_f)
+        Af = self.gas_area(r_face, faces=True)
         if self.Af is None:
             self.Af = Af
         if t > self.t:
@@ -799,30 +815,12 @@ class Crater:
         X, cells = ops.X, ops.cells
         self.cone_deg = float(cone_deg)
         self.v_detach = float(v_detach)
-        tol = 1e-12
+        from continuum.solid.channel_rezone import structured_grid
         # rows of nodes: one reference depth each (the structured mesh's z law); columns by radius
-        zs = np.sort(X[:, 1])
-        levels = zs[np.concatenate([[True], np.diff(zs) > tol])]
-        ni = np.searchsorted(levels, X[:, 1] - tol)
-        n_rows = len(levels) - 1
-        nj = np.empty(len(X), np.int64)
-        n_cols = None
-        for i in range(n_rows + 1):                       # once, at setup
-            m = np.flatnonzero(ni == i)
-            nj[m[np.argsort(X[m, 0])]] = np.arange(len(m))
-            n_cols = len(m) - 1 if n_cols is None else n_cols
-            if len(m) - 1 != n_cols:
-                raise RuntimeError("channel erosion: the mesh is not structured (rows of unequal length)")
-        self.levels = levels
+        self.node, self.cell, self.row, self.col, self.levels = structured_grid(X, cells)
         self.X = X
         self.cellnodes = cells
-        self.node = np.empty((n_rows + 1, n_cols + 1), np.int64)
-        self.node[ni, nj] = np.arange(len(X))
-        self.n_rows, self.n_cols = n_rows, n_cols
-        self.row = ni[cells].min(axis=1)
-        self.col = nj[cells].min(axis=1)
-        self.cell = np.empty((n_rows, n_cols), np.int64)
-        self.cell[self.row, self.col] = np.arange(len(cells))
+        self.n_rows, self.n_cols = n_rows, n_cols = self.cell.shape
         self.mass_shares(ops, rho0)
         self.live_per_node = np.bincount(cells.ravel(), minlength=len(X))
         self.alive_grid = np.ones((n_rows, n_cols), bool)
@@ -834,17 +832,9 @@ class Crater:
         self.faces()
 
     def mass_shares(self, ops, rho0):
-        """The lumped mass shares ∫ ρ0 φ_a 2π R dA of each cell's nodes (``m_cn``), from the assembled
-        operators (again after a rezone): NH[(c, k), a] = 2π w_k φ_a(x_k) (2×2 Gauss, exact for these
-        integrands) and W = 2π R w_k, so R_k = W / Σ_a NH[(c, k), a] (Σ_a φ_a = 1)."""
-        cells = ops.cells
-        nc, npt = len(cells), ops.n_pt
-        NH = ops.NH.tocsr()
-        pts = np.arange(nc)[:, None] * npt + np.arange(npt)[None, :]            # (n_c, n_pt) rows
-        R_pt = ops.W / np.asarray(NH.sum(axis=1)).ravel()
-        phi_w = np.asarray(NH[np.repeat(pts[:, :, None], 4, axis=2).ravel(),
-                              np.repeat(cells[:, None, :], npt, axis=1).ravel()]).reshape(nc, npt, 4)
-        self.m_cn = rho0 * np.einsum("cka,ck->ca", phi_w, R_pt[pts])
+        """The lumped mass shares of each cell's nodes (``m_cn``, ``MeridianOperators.mass_shares``;
+        again after a rezone)."""
+        self.m_cn = ops.mass_shares(rho0)
         return self.m_cn
 
     def faces(self):
@@ -1169,11 +1159,11 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
         z_seg = pb.depth0 + Xm_g[:, 1]
         xi = pb.xi(z_seg) if callable(pb.xi) else np.full(n_seg_g, float(pb.xi))
         # with the deposition profile: the slice's hot channel at each segment's depth
-        cores = pb.cores(z_seg, st.slow.core_rings) if getattr(pb, "hot_channel", None) is not None else None
-        law = SegmentPistons(pb.piston, np.broadcast_to(xi, (n_seg_g,)), Xm_g[:, 0], z_seg, rho0, cores=cores)
-        if pb.gas_column:
-            law = ColumnPistons(law, dz_g, open_mouth=pb.surface_bc == "free")
+        seg_law = SegmentPistons(pb.piston, np.broadcast_to(xi, (n_seg_g,)), Xm_g[:, 0], z_seg, rho0,
+                                 cores=pb.cores(z_seg, st.slow.core_rings))
+        law = ColumnPistons(seg_law, dz_g, open_mouth=pb.surface_bc == "free") if pb.gas_column else seg_law
     else:
+        seg_law = None
         law = UniformPressure(pb.piston, n_seg_g)
     p_seg_g = np.zeros(n_seg_g)
     k_seg_g = np.zeros(n_seg_g)
@@ -1238,8 +1228,8 @@ def run_channel(problem, settings: ChannelSettings | None = None, comm=None, pro
 
     # ---- state
     state = mat.init_state(n_q)
-    if isinstance(law, (SegmentPistons, ColumnPistons)) and (law.seg if isinstance(law, ColumnPistons) else law).hot:
-        _tail_heating(mat, state, ops, X, Xm_g, (law.seg if isinstance(law, ColumnPistons) else law).laws, n_pt)
+    if seg_law is not None and seg_law.hot:
+        _tail_heating(mat, state, ops, X, Xm_g, seg_law.laws, n_pt)
     e_ref = np.asarray(state["e"], float).copy()          # after the tail heating: the energy balance's zero
     cell_of_q = np.repeat(np.arange(n_c), n_pt)
     u = np.zeros((n_node, 2))

@@ -367,7 +367,7 @@ def structured_grid(X, cells, tol=1e-12):
     order = np.lexsort((X[:, 0], ni))
     counts = np.bincount(ni, minlength=n_rows + 1)
     if np.any(counts != counts[0]):
-        raise RuntimeError("channel rezone: the mesh is not structured (rows of unequal length)")
+        raise RuntimeError("channel: the mesh is not structured (rows of unequal length)")
     n_cols = int(counts[0]) - 1
     node = order.reshape(n_rows + 1, n_cols + 1)
     nj = np.empty(len(X), np.int64)
@@ -869,11 +869,11 @@ class WallRezone:
         touched = np.zeros(len(X), bool)
         touched[ids] = True
         dead_t = np.flatnonzero(~np.asarray(alive_b, bool) & touched[ops.cells].any(axis=1))
-        D0 = _cell_shares(ops, rho0, dead_t) if len(dead_t) else None
+        D0 = ops.mass_shares(rho0, dead_t) if len(dead_t) else None
         ops.move_reference(Xn)
         M_new = M + (ops.M - M_asm0)              # the eroded cells' shares stay removed
         if D0 is not None:
-            D1 = _cell_shares(ops, rho0, dead_t)
+            D1 = ops.mass_shares(rho0, dead_t)
             M_new -= np.bincount(ops.cells[dead_t].ravel(), (D1 - D0).ravel(), minlength=len(M))
         u_new = u.copy()
         u_new[ids] = xn[ids] - Xn[ids]
@@ -899,19 +899,6 @@ class WallRezone:
         return {"u": u_new, "v": v_new, "M": M_new, "point_fields": pf, "cell_fields": cf, "dKE": dKE,
                 "cells": ac, "points": pts, "moved": ids,
                 "q_min_after": float(q_new[aff].min()), "KE0": KE0}
-
-
-def _cell_shares(ops, rho0, cells_sel):
-    """The lumped mass shares ∫ ρ0 φ_a 2π R dA (n_sel, 4) of the selected cells' nodes, from the
-    assembled operators (as ``Crater.mass_shares``: NH[(c, k), a] = 2π w_k φ_a(x_k), W = 2π R w_k)."""
-    NH = ops.NH.tocsr()
-    npt = ops.n_pt
-    pts = np.asarray(cells_sel)[:, None] * npt + np.arange(npt)[None, :]
-    R_pt = ops.W[pts] / np.asarray(NH[pts.ravel()].sum(axis=1)).reshape(pts.shape)
-    cn = ops.cells[cells_sel]
-    phi_w = np.asarray(NH[np.repeat(pts[:, :, None], 4, axis=2).ravel(),
-                          np.repeat(cn[:, None, :], npt, axis=1).ravel()]).reshape(len(cells_sel), npt, 4)
-    return rho0 * np.einsum("cka,ck->ca", phi_w, R_pt)
 
 
 def material_consistency(state, mat, F, pts):
